@@ -1,0 +1,37 @@
+"""vibrobox: event-driven simulation of inelastic hard disks in a box shaken by a piston.
+
+The engine is written in Rust (``vibrobox._core``); this package is the user's side::
+
+    import vibrobox as vb
+
+    cfg = vb.Config.from_toml("examples/paper_bed.toml").with_overrides({"system.layers": 3})
+    result = vb.Simulation(cfg).run()
+    print(result.summary["lid_pressure"], result.summary["lid_pressure_err"])
+
+Configuration errors raise :class:`ConfigError`, engine failures :class:`EngineError`, whichever
+side detects them.
+"""
+
+from vibrobox._version import __version__
+from vibrobox.config import Config
+from vibrobox.errors import ConfigError, EngineError, OutputExistsError
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "EngineError",
+    "OutputExistsError",
+    "Result",
+    "Simulation",
+    "__version__",
+]
+
+
+def __getattr__(name: str):
+    # The facade imports numpy and pandas; load it on first use so `vibrobox --version` and
+    # config validation stay quick.
+    if name in ("Simulation", "Result"):
+        from vibrobox import simulation
+
+        return getattr(simulation, name)
+    raise AttributeError(f"module 'vibrobox' has no attribute {name!r}")
