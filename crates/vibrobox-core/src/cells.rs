@@ -1,0 +1,272 @@
+//! The cell grid: which disks can be the next collision partners of a disk.
+//!
+//! How it works:
+//! - The box is cut into nx × nz cells whose sides are at least one diameter (times 1 + 1e-6,
+//!   so rounding at a cell face cannot hide a contact two cells away). A disk can only touch
+//!   disks in its own cell and the eight around it.
+//! - Each cell keeps a doubly linked list of its disks (insert, remove: O(1), no allocation).
+//! - A disk leaving its cell is an event (a *cell crossing*, predicted by `toi_disk_cell_*`);
+//!   on it, the disk moves to the next cell and is predicted only against the row or column of
+//!   cells that just became adjacent.
+//! - In x the grid is periodic (nx ≥ 3, so the 3 × 3 block never repeats a cell); in z it is
+//!   periodic only when the box is. A disk that flies across the periodic face keeps its
+//!   unwrapped coordinate until its next collision; `image_x`/`image_z` count the wraps so the
+//!   cell's faces can be written in that disk's own frame.
+
+const NONE: u32 = u32::MAX;
+
+/// A uniform grid of cells with linked lists of disks.
+#[derive(Clone, Debug)]
+pub struct CellGrid {
+    /// Number of cells in x.
+    pub nx: usize,
+    /// Number of cells in z.
+    pub nz: usize,
+    /// Cell width [m].
+    pub cell_w: f64,
+    /// Cell height [m].
+    pub cell_h: f64,
+    /// Height of the grid's lower edge [m].
+    pub z_min: f64,
+    /// Whether the grid wraps in z.
+    pub periodic_z: bool,
+    width: f64,
+    span_z: f64,
+    head: Vec<u32>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
+    cell_of: Vec<u32>,
+    /// Per disk: number of periodic wraps in x since its coordinates were last re-based.
+    pub image_x: Vec<i32>,
+    /// Per disk: number of periodic wraps in z since its coordinates were last re-based.
+    pub image_z: Vec<i32>,
+}
+
+impl CellGrid {
+    /// A grid over [0, width) × [z_min, z_min + span_z) with cells of side ≥ `min_side`, for
+    /// `particles` disks (none inserted yet).
+    pub fn new(width: f64, z_min: f64, span_z: f64, min_side: f64, periodic_z: bool, particles: usize) -> Self {
+        let side = min_side * (1.0 + 1e-6);
+        let nx = ((width / side).floor() as usize).max(1);
+        let nz = ((span_z / side).floor() as usize).max(1);
+        CellGrid {
+            nx,
+            nz,
+            cell_w: width / nx as f64,
+            cell_h: span_z / nz as f64,
+            z_min,
+            periodic_z,
+            width,
+            span_z,
+            head: vec![NONE; nx * nz],
+            next: vec![NONE; particles],
+            prev: vec![NONE; particles],
+            cell_of: vec![NONE; particles],
+            image_x: vec![0; particles],
+            image_z: vec![0; particles],
+        }
+    }
+
+    /// The cell containing a point (x wrapped into the box, z clamped to the grid).
+    pub fn locate(&self, x: f64, z: f64) -> usize {
+        let xw = x - self.width * (x / self.width).floor();
+        let ix = ((xw / self.cell_w) as usize).min(self.nx - 1);
+        let zr = z - self.z_min;
+        let zr = if self.periodic_z { zr - self.span_z * (zr / self.span_z).floor() } else { zr };
+        let iz = if zr <= 0.0 { 0 } else { ((zr / self.cell_h) as usize).min(self.nz - 1) };
+        iz * self.nx + ix
+    }
+
+    /// The cell of disk `i`.
+    #[inline]
+    pub fn cell_of(&self, i: usize) -> usize {
+        self.cell_of[i] as usize
+    }
+
+    /// Puts disk `i` into cell `c`.
+    pub fn insert(&mut self, i: usize, c: usize) {
+        let h = self.head[c];
+        self.next[i] = h;
+        self.prev[i] = NONE;
+        if h != NONE {
+            self.prev[h as usize] = i as u32;
+        }
+        self.head[c] = i as u32;
+        self.cell_of[i] = c as u32;
+    }
+
+    fn remove(&mut self, i: usize) {
+        let c = self.cell_of[i] as usize;
+        let (p, n) = (self.prev[i], self.next[i]);
+        if p != NONE {
+            self.next[p as usize] = n;
+        } else {
+            self.head[c] = n;
+        }
+        if n != NONE {
+            self.prev[n as usize] = p;
+        }
+    }
+
+    /// Moves disk `i` to cell `c` (no-op when it is there already).
+    pub fn move_to(&mut self, i: usize, c: usize) {
+        if self.cell_of[i] as usize != c {
+            self.remove(i);
+            self.insert(i, c);
+        }
+    }
+
+    /// Re-bases disk `i` at position (x, z) (already wrapped): its cell from the position, no
+    /// pending wraps.
+    pub fn rebase(&mut self, i: usize, x: f64, z: f64) {
+        let c = self.locate(x, z);
+        self.move_to(i, c);
+        self.image_x[i] = 0;
+        self.image_z[i] = 0;
+    }
+
+    /// Faces of disk `i`'s cell in that disk's own (unwrapped) frame: (x_lo, x_hi, z_lo, z_hi).
+    /// Faces at the closed ends of a non-periodic grid are infinite: nothing to cross there.
+    #[inline]
+    pub fn faces(&self, i: usize) -> (f64, f64, f64, f64) {
+        let c = self.cell_of[i] as usize;
+        let (ix, iz) = (c % self.nx, c / self.nx);
+        let x0 = ix as f64 * self.cell_w + self.image_x[i] as f64 * self.width;
+        let z0 = self.z_min + iz as f64 * self.cell_h + self.image_z[i] as f64 * self.span_z;
+        let (mut zlo, mut zhi) = (z0, z0 + self.cell_h);
+        if !self.periodic_z {
+            if iz == 0 {
+                zlo = f64::NEG_INFINITY;
+            }
+            if iz == self.nz - 1 {
+                zhi = f64::INFINITY;
+            }
+        }
+        let xhi = if ix == self.nx - 1 { (self.image_x[i] as f64 + 1.0) * self.width } else { x0 + self.cell_w };
+        (x0, xhi, zlo, zhi)
+    }
+
+    /// Moves disk `i` one cell along x (`dir` = ±1) or z (`dir` = ±2), wrapping where periodic.
+    pub fn cross(&mut self, i: usize, dir: i8) {
+        let c = self.cell_of[i] as usize;
+        let (mut ix, mut iz) = ((c % self.nx) as isize, (c / self.nx) as isize);
+        match dir {
+            1 | -1 => {
+                ix += dir as isize;
+                if ix == self.nx as isize {
+                    ix = 0;
+                    self.image_x[i] += 1;
+                } else if ix < 0 {
+                    ix = self.nx as isize - 1;
+                    self.image_x[i] -= 1;
+                }
+            }
+            _ => {
+                iz += (dir / 2) as isize;
+                if iz == self.nz as isize {
+                    iz = 0;
+                    self.image_z[i] += 1;
+                } else if iz < 0 {
+                    iz = self.nz as isize - 1;
+                    self.image_z[i] -= 1;
+                }
+            }
+        }
+        self.move_to(i, iz as usize * self.nx + ix as usize);
+    }
+
+    #[inline]
+    fn wrap_x(&self, ix: isize) -> usize {
+        ix.rem_euclid(self.nx as isize) as usize
+    }
+
+    #[inline]
+    fn row(&self, iz: isize) -> Option<usize> {
+        if self.periodic_z {
+            Some(iz.rem_euclid(self.nz as isize) as usize)
+        } else if iz >= 0 && (iz as usize) < self.nz {
+            Some(iz as usize)
+        } else {
+            None
+        }
+    }
+
+    #[inline]
+    fn for_each_in(&self, c: usize, f: &mut impl FnMut(usize)) {
+        let mut k = self.head[c];
+        while k != NONE {
+            f(k as usize);
+            k = self.next[k as usize];
+        }
+    }
+
+    /// Calls `f` for every disk in the 3 × 3 block of cells around cell `c` (including the
+    /// disk the caller asks about, which it must skip). Narrow periodic grids (fewer than three
+    /// cells across) visit each distinct cell once.
+    #[inline]
+    pub fn for_each_near(&self, c: usize, mut f: impl FnMut(usize)) {
+        let (ix, iz) = ((c % self.nx) as isize, (c / self.nx) as isize);
+        let (cols, ncols) = Self::offsets(ix, self.nx);
+        let (rows, nrows) = if self.periodic_z {
+            Self::offsets(iz, self.nz)
+        } else {
+            let mut r = [0usize; 3];
+            let mut k = 0;
+            for dz in -1..=1 {
+                if let Some(row) = self.row(iz + dz) {
+                    r[k] = row;
+                    k += 1;
+                }
+            }
+            (r, k)
+        };
+        for &r in &rows[..nrows] {
+            for &col in &cols[..ncols] {
+                self.for_each_in(r * self.nx + col, &mut f);
+            }
+        }
+    }
+
+    /// The distinct periodic indices i − 1, i, i + 1 modulo n.
+    #[inline]
+    fn offsets(i: isize, n: usize) -> ([usize; 3], usize) {
+        if n >= 3 {
+            let n = n as isize;
+            ([(i - 1).rem_euclid(n) as usize, i as usize, (i + 1).rem_euclid(n) as usize], 3)
+        } else if n == 2 {
+            ([0, 1, 0], 2)
+        } else {
+            ([0, 0, 0], 1)
+        }
+    }
+
+    /// Calls `f` for every disk in the three cells that became adjacent when a disk entered
+    /// cell `c` by a crossing in direction `dir` (±1 along x, ±2 along z).
+    #[inline]
+    pub fn for_each_new_near(&self, c: usize, dir: i8, mut f: impl FnMut(usize)) {
+        let (ix, iz) = ((c % self.nx) as isize, (c / self.nx) as isize);
+        match dir {
+            1 | -1 => {
+                let col = self.wrap_x(ix + dir as isize);
+                for dz in -1..=1 {
+                    if let Some(r) = self.row(iz + dz) {
+                        self.for_each_in(r * self.nx + col, &mut f);
+                    }
+                }
+            }
+            _ => {
+                if let Some(r) = self.row(iz + (dir / 2) as isize) {
+                    for dx in -1..=1 {
+                        self.for_each_in(r * self.nx + self.wrap_x(ix + dx), &mut f);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Bytes of memory held.
+    pub fn memory_bytes(&self) -> usize {
+        4 * (self.head.capacity() + self.next.capacity() + self.prev.capacity() + self.cell_of.capacity()
+            + self.image_x.capacity() + self.image_z.capacity())
+    }
+}

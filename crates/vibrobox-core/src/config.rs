@@ -1,0 +1,346 @@
+//! The engine's resolved configuration: every quantity in SI units, every choice made.
+//!
+//! The user-facing config (TOML with `layers`, `lid_gap`, periods, …) lives in the Python
+//! package, which resolves it into this struct (as JSON). The engine validates it again so that
+//! no input, from any caller, can make it misbehave; error messages use the user's dotted keys.
+
+use crate::error::{Error, Result};
+use crate::restitution::Restitution;
+use serde::{Deserialize, Serialize};
+
+/// What closes the box in z.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundaryZ {
+    /// The paper's cell: the two-parabola piston below (surface in [−A, 0]), a fixed lid at
+    /// z = `height` above the piston's highest position. Amplitude 0 gives a static floor at 0.
+    PistonLid,
+    /// Two fixed walls at z = 0 and z = `height`.
+    Walls,
+    /// Periodic in z with period `height`.
+    Periodic,
+}
+
+/// How pair predictions find their candidates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Neighbours {
+    /// Cell grid with cell-crossing events (cost per event independent of N).
+    #[default]
+    Cells,
+    /// Every other disk: the O(N²) reference twin for differential tests.
+    AllPairs,
+}
+
+/// The resolved configuration of one simulation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EngineConfig {
+    /// Seed of the portable random generator (initial positions and velocities).
+    pub seed: u64,
+    /// Number of disks N.
+    pub particles: usize,
+    /// Disk diameter d [m].
+    pub diameter: f64,
+    /// Disk mass m [kg].
+    pub mass: f64,
+    /// Box width L [m]; periodic in x.
+    pub width: f64,
+    /// Gravity g [m/s²], acting along −z.
+    pub gravity: f64,
+    /// What closes the box in z.
+    pub boundary: BoundaryZ,
+    /// Lid height above the piston's highest position (piston-lid), or box height [m].
+    pub height: f64,
+    /// Piston peak-to-peak amplitude A [m] (piston-lid only; 0 = static floor).
+    #[serde(default)]
+    pub amplitude: f64,
+    /// Piston frequency f [Hz].
+    #[serde(default)]
+    pub frequency: f64,
+    /// Restitution law of disk–disk collisions.
+    pub pair_law: Restitution,
+    /// Restitution law of disk–piston (or bottom wall) collisions.
+    pub piston_law: Restitution,
+    /// Restitution law of disk–lid (or top wall) collisions.
+    pub lid_law: Restitution,
+    /// Tangential restitution r_t of disk–disk collisions, in [−1, 1] (−1 = smooth).
+    #[serde(default = "smooth")]
+    pub pair_tangential_restitution: f64,
+    /// Tangential restitution of disk–piston collisions.
+    #[serde(default = "smooth")]
+    pub piston_tangential_restitution: f64,
+    /// Tangential restitution of disk–lid collisions.
+    #[serde(default = "smooth")]
+    pub lid_tangential_restitution: f64,
+    /// TC model contact time t_c [s]: a collision within t_c of either partner's previous one
+    /// is elastic (Luding & McNamara 1998). 0 disables it.
+    pub contact_time: f64,
+    /// Initial speed of every disk [m/s], in random directions.
+    pub initial_speed: f64,
+    /// Warm-up duration before the measurement [s].
+    pub warmup_seconds: f64,
+    /// Measurement duration τ [s].
+    pub measure_seconds: f64,
+    /// Interval between samples (energies, profiles, time series) [s].
+    pub sample_interval: f64,
+    /// Number of piston-phase bins for phase-resolved profiles (0 = none).
+    #[serde(default)]
+    pub phase_bins: usize,
+    /// Absolute times of snapshots [s].
+    #[serde(default)]
+    pub snapshot_times: Vec<f64>,
+    /// Number of height bins of the profiles.
+    #[serde(default = "default_profile_bins")]
+    pub profile_bins: usize,
+    /// Number of blocks for standard errors.
+    #[serde(default = "default_blocks")]
+    pub blocks: usize,
+    /// Watchdog: this many events within `watchdog_seconds` of simulated time is a stall.
+    #[serde(default = "default_watchdog_events")]
+    pub watchdog_events: u64,
+    /// Watchdog window of simulated time [s].
+    #[serde(default = "default_watchdog_seconds")]
+    pub watchdog_seconds: f64,
+    /// Candidate search for pair predictions (the O(N²) twin exists for tests).
+    #[serde(default)]
+    pub neighbours: Neighbours,
+}
+
+fn smooth() -> f64 {
+    -1.0
+}
+fn default_profile_bins() -> usize {
+    50
+}
+fn default_blocks() -> usize {
+    20
+}
+fn default_watchdog_events() -> u64 {
+    1_000_000
+}
+fn default_watchdog_seconds() -> f64 {
+    1e-9
+}
+
+fn positive(key: &str, v: f64, unit: &str) -> Result<()> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::config(key, v, &format!("must be a finite number > 0 {unit}")))
+    }
+}
+
+fn non_negative(key: &str, v: f64, unit: &str) -> Result<()> {
+    if v >= 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::config(key, v, &format!("must be a finite number >= 0 {unit}")))
+    }
+}
+
+fn tangential(key: &str, v: f64) -> Result<()> {
+    if (-1.0..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err(Error::config(key, v, "must be in [-1, 1] (-1 = smooth disks)"))
+    }
+}
+
+impl EngineConfig {
+    /// Parses the JSON form (what the Python package sends).
+    pub fn from_json(text: &str) -> Result<Self> {
+        let cfg: EngineConfig = serde_json::from_str(text)
+            .map_err(|e| Error::config("engine config", "(JSON)", &e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The paper's bed (n = 2 layers at L = 20 cm, f = 20 Hz, r(v), lid 15 mm above the bed),
+    /// with short run lengths: a convenient starting point for tests and benchmarks.
+    pub fn paper_bed(layers: f64) -> Self {
+        let d = 0.002;
+        let width = 0.2;
+        let particles = (layers * width / d).round() as usize;
+        let f = 20.0;
+        EngineConfig {
+            seed: 1,
+            particles,
+            diameter: d,
+            mass: 3e-5,
+            width,
+            gravity: 9.8,
+            boundary: BoundaryZ::PistonLid,
+            height: layers * d + 0.015,
+            amplitude: 0.025,
+            frequency: f,
+            pair_law: Restitution::PAPER,
+            piston_law: Restitution::PAPER,
+            lid_law: Restitution::PAPER,
+            pair_tangential_restitution: -1.0,
+            piston_tangential_restitution: -1.0,
+            lid_tangential_restitution: -1.0,
+            contact_time: 1e-5,
+            initial_speed: 0.5,
+            warmup_seconds: 10.0 / f,
+            measure_seconds: 40.0 / f,
+            sample_interval: 1.0 / (32.0 * f),
+            phase_bins: 32,
+            snapshot_times: vec![],
+            profile_bins: 50,
+            blocks: 20,
+            watchdog_events: default_watchdog_events(),
+            watchdog_seconds: default_watchdog_seconds(),
+            neighbours: Neighbours::Cells,
+        }
+    }
+
+    /// An elastic gas of `particles` disks (d = 2 mm) at area fraction `phi` in a square box
+    /// periodic in x and z, without gravity: the benchmark and equation-of-state case.
+    pub fn elastic_periodic(particles: usize, phi: f64) -> Self {
+        let d: f64 = 0.002;
+        let side = (particles as f64 * std::f64::consts::PI * 0.25 * d * d / phi).sqrt();
+        let elastic = Restitution::Constant { restitution: 1.0 };
+        EngineConfig {
+            gravity: 0.0,
+            boundary: BoundaryZ::Periodic,
+            width: side,
+            height: side,
+            particles,
+            amplitude: 0.0,
+            frequency: 0.0,
+            pair_law: elastic,
+            piston_law: elastic,
+            lid_law: elastic,
+            contact_time: 0.0,
+            initial_speed: 1.0,
+            warmup_seconds: 0.01,
+            measure_seconds: 0.05,
+            sample_interval: 0.001,
+            phase_bins: 0,
+            ..Self::paper_bed(2.0)
+        }
+    }
+
+    /// True when the bottom of the box is a moving piston.
+    pub fn has_piston(&self) -> bool {
+        self.boundary == BoundaryZ::PistonLid && self.amplitude > 0.0
+    }
+
+    /// Checks every value and cross-check; errors name the user's dotted key.
+    pub fn validate(&self) -> Result<()> {
+        if self.particles == 0 {
+            return Err(Error::config("system.particles", 0, "must be at least 1"));
+        }
+        // Refuse what cannot fit in memory before anything is allocated (≈ 400 B per disk).
+        if self.particles > 200_000_000 {
+            return Err(Error::config("system.particles", self.particles, "must be at most 2e8"));
+        }
+        positive("system.diameter", self.diameter, "m")?;
+        positive("system.mass", self.mass, "kg")?;
+        positive("system.width", self.width, "m")?;
+        if !self.gravity.is_finite() {
+            return Err(Error::config("system.gravity", self.gravity, "must be a finite number"));
+        }
+        positive("boundary.height", self.height, "m")?;
+        if self.width < 3.0 * self.diameter {
+            return Err(Error::config("system.width", self.width, "must be at least 3 diameters"));
+        }
+        non_negative("piston.amplitude", self.amplitude, "m")?;
+        non_negative("piston.frequency", self.frequency, "Hz")?;
+        if self.boundary != BoundaryZ::PistonLid && self.amplitude != 0.0 {
+            return Err(Error::config(
+                "piston.amplitude",
+                self.amplitude,
+                "must be 0 unless boundary.z = \"piston-lid\"",
+            ));
+        }
+        if self.amplitude > 0.0 && self.frequency <= 0.0 {
+            return Err(Error::config("piston.frequency", self.frequency, "must be > 0 Hz when piston.amplitude > 0"));
+        }
+        match self.boundary {
+            BoundaryZ::PistonLid | BoundaryZ::Walls => {
+                if self.height < self.diameter {
+                    return Err(Error::config(
+                        "boundary.height",
+                        self.height,
+                        &format!("the lid must be at least one diameter ({} m) above the piston's highest point", self.diameter),
+                    ));
+                }
+            }
+            BoundaryZ::Periodic => {
+                if self.height < 3.0 * self.diameter {
+                    return Err(Error::config("boundary.height", self.height, "must be at least 3 diameters when periodic in z"));
+                }
+            }
+        }
+        self.pair_law.validate("collisions")?;
+        self.piston_law.validate("collisions.piston")?;
+        self.lid_law.validate("collisions.lid")?;
+        tangential("collisions.tangential_restitution", self.pair_tangential_restitution)?;
+        tangential("collisions.piston.tangential_restitution", self.piston_tangential_restitution)?;
+        tangential("collisions.lid.tangential_restitution", self.lid_tangential_restitution)?;
+        non_negative("collisions.contact_time", self.contact_time, "s")?;
+        non_negative("initial.speed", self.initial_speed, "m/s")?;
+        non_negative("run.warmup_seconds", self.warmup_seconds, "s")?;
+        positive("run.measure_seconds", self.measure_seconds, "s")?;
+        positive("run.sample_interval", self.sample_interval, "s")?;
+        if (self.warmup_seconds + self.measure_seconds) / self.sample_interval > 5e8 {
+            return Err(Error::config("run.sample_interval", self.sample_interval, "gives more than 5e8 samples; sample less often"));
+        }
+        if self.profile_bins == 0 || self.profile_bins > 100_000 {
+            return Err(Error::config("output.profile_bins", self.profile_bins, "must be in 1..=100000"));
+        }
+        if self.phase_bins > 10_000 {
+            return Err(Error::config("run.samples_per_period", self.phase_bins, "must be at most 10000"));
+        }
+        if self.blocks < 2 || self.blocks > 10_000 {
+            return Err(Error::config("run.blocks", self.blocks, "must be in 2..=10000"));
+        }
+        if self.watchdog_events < 1000 {
+            return Err(Error::config("run.watchdog_events", self.watchdog_events, "must be at least 1000"));
+        }
+        positive("run.watchdog_seconds", self.watchdog_seconds, "s")?;
+        if let Some(t) = self.snapshot_times.iter().find(|t| !t.is_finite() || **t < 0.0) {
+            return Err(Error::config("output.snapshots", t, "snapshot times must be finite and >= 0 s"));
+        }
+        // Do the disks fit? Area fraction in the region they may occupy at t = 0.
+        let span = self.height + if self.boundary == BoundaryZ::PistonLid { self.amplitude } else { 0.0 };
+        let phi = self.particles as f64 * std::f64::consts::PI * 0.25 * self.diameter * self.diameter
+            / (self.width * span);
+        if phi > 0.8 {
+            return Err(Error::config(
+                "system.particles",
+                self.particles,
+                &format!("the disks do not fit: area fraction {phi:.3} in the box at rest, at most 0.8 allowed"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid() {
+        EngineConfig::paper_bed(2.0).validate().unwrap();
+        EngineConfig::elastic_periodic(1000, 0.5).validate().unwrap();
+    }
+
+    #[test]
+    fn json_round_trip() {
+        let c = EngineConfig::paper_bed(3.0);
+        let back = EngineConfig::from_json(&serde_json::to_string(&c).unwrap()).unwrap();
+        assert_eq!(c, back);
+    }
+
+    #[test]
+    fn lid_below_one_diameter_is_refused_by_name() {
+        let mut c = EngineConfig::paper_bed(1.0);
+        c.height = 0.001;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.starts_with("boundary.height = 0.001"), "{e}");
+    }
+}

@@ -1,0 +1,30 @@
+//! vibrobox-core: an exact event-driven engine for inelastic hard disks in a box shaken by a
+//! piston, with gravity, a lid, and an impact-velocity-dependent restitution coefficient
+//! (McNamara & Falcon, Phys. Rev. E 71, 031302 (2005)).
+//!
+//! Pure Rust, no Python. The modules, from the leaves up:
+//! - [`vec2`], [`restitution`], [`collision`], [`piston`], [`toi`]: pure physics and geometry;
+//! - [`calendar`], [`cells`]: the event calendar and the cell grid, each with a slow twin;
+//! - [`init`], [`observe`]: initial state and the time-averaged observables;
+//! - [`engine`]: the event loop that joins them; [`config`], [`error`]: its input and failures.
+#![warn(missing_docs)]
+
+pub mod calendar;
+pub mod cells;
+pub mod collision;
+pub mod config;
+pub mod engine;
+pub mod error;
+pub mod init;
+pub mod observe;
+pub mod piston;
+pub mod restitution;
+pub mod toi;
+pub mod vec2;
+
+pub use calendar::{Calendar, ReferenceHeap, TournamentTree};
+pub use config::{BoundaryZ, EngineConfig, Neighbours};
+pub use engine::{Counters, Disk, Engine, EventKind};
+pub use error::{Error, Result};
+pub use observe::{Frame, Profiles, TimeSeries};
+pub use restitution::Restitution;

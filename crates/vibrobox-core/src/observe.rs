@@ -1,0 +1,322 @@
+//! Observers: what is measured, accumulated in Rust as events happen (no per-event callbacks
+//! into Python), and turned into time averages with standard errors.
+//!
+//! How it works:
+//! - Wall and pair collisions are *counted* as they happen, into the block of the measurement
+//!   window [t_w, t_w + τ) that contains them; the window is cut into B equal blocks of time.
+//! - Energies and profiles are *sampled* at uniformly spaced times (the sample event), so every
+//!   average is a time average, never an event average; samples tied to the piston period also
+//!   give phase-resolved profiles.
+//! - Each summary value is a function of the block sums; its standard error is the jackknife
+//!   over blocks (leave one block out), which handles ratios such as ΔI = impulse/collisions.
+
+use crate::vec2::Vec2;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Sums over one block of the measurement window.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BlockSums {
+    /// Lid (top wall) collisions.
+    pub lid_collisions: f64,
+    /// Momentum given to the lid [kg m/s].
+    pub lid_momentum: f64,
+    /// Piston (bottom wall) collisions.
+    pub piston_collisions: f64,
+    /// Momentum given to the piston [kg m/s].
+    pub piston_momentum: f64,
+    /// Work done by the piston on the disks [J].
+    pub piston_work: f64,
+    /// Energy dissipated in all collisions [J].
+    pub dissipated: f64,
+    /// Disk–disk collisions.
+    pub pair_collisions: f64,
+    /// Collisions made elastic by the TC model.
+    pub tc_elastic: f64,
+    /// Σ r_ij · Δp_i over pair collisions [J].
+    pub virial: f64,
+    /// Number of samples.
+    pub samples: f64,
+    /// Σ translational kinetic energy over samples [J].
+    pub kinetic: f64,
+    /// Σ rotational kinetic energy over samples [J].
+    pub rotational: f64,
+}
+
+impl BlockSums {
+    fn add(&mut self, o: &BlockSums) {
+        self.lid_collisions += o.lid_collisions;
+        self.lid_momentum += o.lid_momentum;
+        self.piston_collisions += o.piston_collisions;
+        self.piston_momentum += o.piston_momentum;
+        self.piston_work += o.piston_work;
+        self.dissipated += o.dissipated;
+        self.pair_collisions += o.pair_collisions;
+        self.tc_elastic += o.tc_elastic;
+        self.virial += o.virial;
+        self.samples += o.samples;
+        self.kinetic += o.kinetic;
+        self.rotational += o.rotational;
+    }
+}
+
+/// Sums over the whole measurement, with the time they cover.
+#[derive(Clone, Copy, Debug)]
+pub struct Window<'a> {
+    /// Sums.
+    pub sums: &'a BlockSums,
+    /// Duration covered [s].
+    pub seconds: f64,
+}
+
+/// Time series of whole-system quantities at every sample (warm-up included).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct TimeSeries {
+    /// Sample time [s].
+    pub time: Vec<f64>,
+    /// Piston phase in [0, 1) (0 when there is no piston).
+    pub piston_phase: Vec<f64>,
+    /// Piston height [m].
+    pub piston_z: Vec<f64>,
+    /// Translational kinetic energy [J].
+    pub kinetic_energy: Vec<f64>,
+    /// Rotational kinetic energy [J].
+    pub rotational_energy: Vec<f64>,
+    /// Gravitational potential energy m g z summed [J].
+    pub potential_energy: Vec<f64>,
+    /// Cumulative disk–disk collisions since t = 0.
+    pub pair_collisions: Vec<u64>,
+    /// Cumulative momentum given to the lid since t = 0 [kg m/s].
+    pub lid_momentum: Vec<f64>,
+    /// Cumulative momentum given to the piston since t = 0 [kg m/s].
+    pub piston_momentum: Vec<f64>,
+    /// Whether the sample lies in the measurement window.
+    pub measuring: Vec<bool>,
+}
+
+/// One recorded state of every disk.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Frame {
+    /// Time [s].
+    pub time: f64,
+    /// Piston height [m].
+    pub piston_z: f64,
+    /// Positions x [m] (wrapped into [0, L)).
+    pub x: Vec<f64>,
+    /// Positions z [m].
+    pub z: Vec<f64>,
+    /// Velocities x [m/s].
+    pub vx: Vec<f64>,
+    /// Velocities z [m/s].
+    pub vz: Vec<f64>,
+    /// Angular velocities, counter-clockwise [rad/s].
+    pub omega: Vec<f64>,
+}
+
+/// Height profiles, time-averaged and phase-resolved.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Profiles {
+    /// Bin centres [m].
+    pub z: Vec<f64>,
+    /// Number density [1/m²].
+    pub density: Vec<f64>,
+    /// Kinetic energy per disk (translational) [J]; NaN in empty bins.
+    pub kinetic_energy: Vec<f64>,
+    /// Phase-bin centres in [0, 1).
+    pub phase: Vec<f64>,
+    /// Density per phase bin, row-major [phase][bin].
+    pub phase_density: Vec<f64>,
+    /// Kinetic energy per disk per phase bin, row-major [phase][bin].
+    pub phase_kinetic_energy: Vec<f64>,
+}
+
+/// The measurement: block sums, profiles and time series.
+#[derive(Clone, Debug)]
+pub struct Measurement {
+    /// Start of the window t_w [s].
+    pub start: f64,
+    /// End of the window t_w + τ [s].
+    pub end: f64,
+    blocks: Vec<BlockSums>,
+    z_lo: f64,
+    bin_h: f64,
+    bins: usize,
+    width: f64,
+    profile_count: Vec<f64>,
+    profile_energy: Vec<f64>,
+    phase_bins: usize,
+    phase_samples: Vec<f64>,
+    phase_count: Vec<f64>,
+    phase_energy: Vec<f64>,
+    profile_samples: f64,
+    /// Time series at every sample.
+    pub series: TimeSeries,
+}
+
+impl Measurement {
+    /// A measurement over [start, end) with `blocks` blocks, profiles of `bins` bins over
+    /// [z_lo, z_hi] and `phase_bins` phase bins.
+    pub fn new(start: f64, end: f64, blocks: usize, z_lo: f64, z_hi: f64, bins: usize, phase_bins: usize, width: f64) -> Self {
+        Measurement {
+            start,
+            end,
+            blocks: vec![BlockSums::default(); blocks],
+            z_lo,
+            bin_h: (z_hi - z_lo) / bins as f64,
+            bins,
+            width,
+            profile_count: vec![0.0; bins],
+            profile_energy: vec![0.0; bins],
+            phase_bins,
+            phase_samples: vec![0.0; phase_bins],
+            phase_count: vec![0.0; phase_bins * bins],
+            phase_energy: vec![0.0; phase_bins * bins],
+            profile_samples: 0.0,
+            series: TimeSeries::default(),
+        }
+    }
+
+    /// The block that time `t` falls in, if it lies in the window.
+    #[inline]
+    pub fn block(&mut self, t: f64) -> Option<&mut BlockSums> {
+        if t < self.start || t >= self.end {
+            return None;
+        }
+        let b = ((t - self.start) / (self.end - self.start) * self.blocks.len() as f64) as usize;
+        let last = self.blocks.len() - 1;
+        Some(&mut self.blocks[b.min(last)])
+    }
+
+    /// Adds one sampled disk to the profiles (only call for samples inside the window).
+    #[inline]
+    pub fn profile_disk(&mut self, z: f64, kinetic: f64, phase_bin: Option<usize>) {
+        let b = ((z - self.z_lo) / self.bin_h).floor();
+        if b < 0.0 || b >= self.bins as f64 {
+            return;
+        }
+        let b = b as usize;
+        self.profile_count[b] += 1.0;
+        self.profile_energy[b] += kinetic;
+        if let Some(p) = phase_bin {
+            self.phase_count[p * self.bins + b] += 1.0;
+            self.phase_energy[p * self.bins + b] += kinetic;
+        }
+    }
+
+    /// Counts one profile sample (after its disks were added).
+    pub fn profile_sample(&mut self, phase_bin: Option<usize>) {
+        self.profile_samples += 1.0;
+        if let Some(p) = phase_bin {
+            self.phase_samples[p] += 1.0;
+        }
+    }
+
+    /// Number of phase bins.
+    pub fn phase_bins(&self) -> usize {
+        self.phase_bins
+    }
+
+    /// Profiles so far.
+    pub fn profiles(&self) -> Profiles {
+        let area = self.width * self.bin_h;
+        let per_bin = |count: &[f64], energy: &[f64], samples: f64| -> (Vec<f64>, Vec<f64>) {
+            let dens = count.iter().map(|c| if samples > 0.0 { c / (samples * area) } else { f64::NAN }).collect();
+            let ke = count.iter().zip(energy).map(|(c, e)| if *c > 0.0 { e / c } else { f64::NAN }).collect();
+            (dens, ke)
+        };
+        let (density, kinetic_energy) = per_bin(&self.profile_count, &self.profile_energy, self.profile_samples);
+        let mut phase_density = Vec::with_capacity(self.phase_count.len());
+        let mut phase_kinetic_energy = Vec::with_capacity(self.phase_count.len());
+        for p in 0..self.phase_bins {
+            let r = p * self.bins..(p + 1) * self.bins;
+            let (d, k) = per_bin(&self.phase_count[r.clone()], &self.phase_energy[r], self.phase_samples[p]);
+            phase_density.extend(d);
+            phase_kinetic_energy.extend(k);
+        }
+        Profiles {
+            z: (0..self.bins).map(|b| self.z_lo + (b as f64 + 0.5) * self.bin_h).collect(),
+            density,
+            kinetic_energy,
+            phase: (0..self.phase_bins).map(|p| p as f64 / self.phase_bins as f64).collect(),
+            phase_density,
+            phase_kinetic_energy,
+        }
+    }
+
+    /// The blocks that have started by time `now`, and the time they cover.
+    fn covered(&self, now: f64) -> (usize, f64) {
+        if now <= self.start {
+            return (0, 0.0);
+        }
+        let dt = (self.end - self.start) / self.blocks.len() as f64;
+        let done = (((now.min(self.end) - self.start) / dt).floor() as usize).min(self.blocks.len());
+        (done, done as f64 * dt)
+    }
+
+    /// Time-averaged observables with jackknife standard errors over the completed blocks.
+    /// `derived` maps a window (sums and duration) to named values.
+    pub fn estimate(&self, now: f64, derived: impl Fn(Window) -> Vec<(&'static str, f64)>) -> BTreeMap<String, f64> {
+        let (done, seconds) = self.covered(now);
+        let mut out = BTreeMap::new();
+        let blocks = &self.blocks[..done];
+        let mut total = BlockSums::default();
+        for b in blocks {
+            total.add(b);
+        }
+        let full = derived(Window { sums: &total, seconds });
+        let nb = blocks.len();
+        let dt = if nb > 0 { seconds / nb as f64 } else { 0.0 };
+        let mut err = vec![0.0; full.len()];
+        if nb >= 2 {
+            let leave: Vec<Vec<f64>> = blocks
+                .iter()
+                .map(|b| {
+                    let mut s = total;
+                    let neg = BlockSums {
+                        lid_collisions: -b.lid_collisions,
+                        lid_momentum: -b.lid_momentum,
+                        piston_collisions: -b.piston_collisions,
+                        piston_momentum: -b.piston_momentum,
+                        piston_work: -b.piston_work,
+                        dissipated: -b.dissipated,
+                        pair_collisions: -b.pair_collisions,
+                        tc_elastic: -b.tc_elastic,
+                        virial: -b.virial,
+                        samples: -b.samples,
+                        kinetic: -b.kinetic,
+                        rotational: -b.rotational,
+                    };
+                    s.add(&neg);
+                    derived(Window { sums: &s, seconds: seconds - dt }).into_iter().map(|(_, v)| v).collect()
+                })
+                .collect();
+            for (k, e) in err.iter_mut().enumerate() {
+                let mean = leave.iter().map(|v| v[k]).sum::<f64>() / nb as f64;
+                let ss = leave.iter().map(|v| (v[k] - mean).powi(2)).sum::<f64>();
+                *e = ((nb as f64 - 1.0) / nb as f64 * ss).sqrt();
+            }
+        } else {
+            err.iter_mut().for_each(|e| *e = f64::NAN);
+        }
+        for ((name, v), e) in full.into_iter().zip(err) {
+            out.insert(name.to_string(), v);
+            out.insert(format!("{name}_err"), e);
+        }
+        out.insert("measured_seconds".into(), seconds);
+        out
+    }
+
+    /// Bytes of memory held (the time series grows with the run).
+    pub fn memory_bytes(&self) -> usize {
+        let s = &self.series;
+        8 * (self.blocks.capacity() * 12 + self.profile_count.capacity() * 2 + self.phase_count.capacity() * 2
+            + s.time.capacity() * 9)
+            + s.measuring.capacity()
+    }
+}
+
+/// Kinetic energy of one disk of mass `m` at velocity `v` [J].
+#[inline]
+pub fn kinetic(m: f64, v: Vec2) -> f64 {
+    0.5 * m * v.norm2()
+}
