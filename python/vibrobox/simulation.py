@@ -1,0 +1,348 @@
+"""The Simulation facade: one engine, one config, one run.
+
+The engine (``vibrobox._core.Engine``) does all the physics and all the bookkeeping (sampling,
+profiles, block averages, snapshots) in Rust; Python only builds it from a validated
+:class:`~vibrobox.config.Config`, drives it in chunks of events so that Ctrl-C and progress
+reports work, and turns what it recorded into numpy arrays and pandas DataFrames.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import re
+import time as _time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from vibrobox._version import __version__
+from vibrobox.config import Config
+from vibrobox.errors import ConfigError, EngineError
+
+__all__ = ["Simulation", "Result", "ProgressCallback"]
+
+#: ``progress(time, end_time, events_per_second)``, called between chunks of events.
+ProgressCallback = Callable[[float, float, float], None]
+
+# Chunks aim at this much wall time: short enough for Ctrl-C and a live progress bar to feel
+# immediate, long enough that the Python round trip costs nothing measurable.
+_CHUNK_WALL_SECONDS = 0.2
+_FIRST_CHUNK_EVENTS = 20_000
+_MIN_CHUNK_EVENTS = 1_000
+_MAX_CHUNK_EVENTS = 50_000_000
+
+
+def _load_core() -> ModuleType:
+    """Import the compiled engine, with a clear message when it has not been built."""
+    try:
+        from vibrobox import _core
+    except ImportError as exc:
+        raise ImportError(
+            "the compiled engine vibrobox._core is not available; build it with "
+            "`pip install -e .` (maturin) from the repository root"
+        ) from exc
+    return _core
+
+
+_LEADING_KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)\b")
+
+
+@contextlib.contextmanager
+def _engine_errors(core: ModuleType) -> Iterator[None]:
+    """Turn the engine's exception classes into vibrobox's own."""
+    try:
+        yield
+    except core.ConfigError as exc:
+        message = str(exc)
+        match = _LEADING_KEY.match(message)
+        raise ConfigError(f"engine rejected the config: {message}",
+                          [(match.group(1) if match else "", message)]) from exc
+    except core.EngineError as exc:
+        raise EngineError(str(exc)) from exc
+    except BaseException as exc:
+        # A Rust panic that the shell did not convert arrives as pyo3's PanicException, which
+        # derives from BaseException; it is an engine failure like any other.
+        if type(exc).__name__ == "PanicException":
+            raise EngineError(f"internal engine error: {exc}") from exc
+        raise
+
+
+def _as_config(config: Config | str | Path | Mapping[str, Any] | None) -> Config:
+    if config is None:
+        return Config.default()
+    if isinstance(config, Config):
+        return config
+    if isinstance(config, (str, Path)):
+        return Config.from_toml(config)
+    if isinstance(config, Mapping):
+        return Config.from_dict(config)
+    raise TypeError(f"expected a Config, a TOML path or a dict, not {type(config).__name__}")
+
+
+@dataclass
+class Result:
+    """What a run measured.
+
+    Attributes:
+        config: the configuration that was run.
+        summary: the engine's summary (time-averaged observables, each ``X`` with its standard
+            error ``X_err`` from block averages; counts; ``simulated_seconds``,
+            ``measured_seconds``) plus ``wall_seconds``, ``collisions_per_second``,
+            ``events_per_second`` (for this run call), ``partial``, ``seed`` and
+            ``vibrobox_version``.
+        timeseries: one row per sample: ``time``, ``piston_phase``, ``piston_z``,
+            ``kinetic_energy``, ``rotational_energy``, ``potential_energy``,
+            ``pair_collisions``, ``lid_momentum``, ``piston_momentum``, ``measuring``.
+        profiles: time-averaged height profiles: ``z`` (bin centres [m]), ``density`` (number
+            per unit area [1/m^2]), ``kinetic_energy`` (per particle [J]).
+        profiles_phase: phase-resolved profiles in long form: ``phase``, ``z``, ``density``,
+            ``kinetic_energy`` (empty when the run has no phase bins).
+        snapshots: the snapshots taken at ``config.resolved.snapshot_times``, each a dict with
+            ``x``, ``z``, ``vx``, ``vz``, ``omega`` (numpy arrays) and ``time``, ``piston_z``.
+        counters: the engine's event counters at the end of the run.
+    """
+
+    config: Config
+    summary: dict[str, Any]
+    timeseries: pd.DataFrame
+    profiles: pd.DataFrame
+    profiles_phase: pd.DataFrame
+    snapshots: list[dict[str, Any]] = field(default_factory=list)
+    counters: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def partial(self) -> bool:
+        """True when the run stopped before its end time (Ctrl-C)."""
+        return bool(self.summary.get("partial", False))
+
+    def write(self, out_dir: str | Path, *, force: bool = False) -> Path:
+        """Write every output file into ``out_dir`` (see :func:`vibrobox.writers.write_result`)."""
+        from vibrobox.writers import write_result
+
+        return write_result(self, out_dir, force=force)
+
+
+class Simulation:
+    """A vibrated bed, ready to run.
+
+    Args:
+        config: a :class:`~vibrobox.config.Config`, a path to a TOML file, a dict shaped like
+            one, or None for the default (the paper's bed).
+
+    Raises:
+        ConfigError: the config is invalid (whether Python or the engine finds out).
+        ImportError: the compiled engine has not been built.
+
+    Times are simulated seconds with t = 0 when the piston is at its lowest point; the engine
+    starts there, with the disks placed at random (no overlaps) and moving at
+    ``initial.speed`` in random directions.
+    """
+
+    def __init__(self, config: Config | str | Path | Mapping[str, Any] | None = None) -> None:
+        self.config: Config = _as_config(config)
+        self._core = _load_core()
+        with _engine_errors(self._core):
+            self._engine = self._core.Engine(self.config.engine_json())
+        self._wall_seconds = 0.0
+        self._chunk_events = _FIRST_CHUNK_EVENTS
+
+    # ----- state -------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """The simulated time [s]."""
+        return float(self._engine.time)
+
+    @property
+    def end_time(self) -> float:
+        """When the run ends: warm-up plus measurement [s]."""
+        return float(self._engine.end_time)
+
+    @property
+    def warmup_end(self) -> float:
+        """When the measurement starts [s]."""
+        return self.config.resolved.warmup_seconds
+
+    def counters(self) -> dict[str, int]:
+        """Event counters: events, collisions of each kind, cell crossings, stale events."""
+        with _engine_errors(self._core):
+            return {k: int(v) for k, v in self._engine.counters().items()}
+
+    def memory_bytes(self) -> int:
+        """Memory held by the engine [bytes]."""
+        with _engine_errors(self._core):
+            return int(self._engine.memory_bytes())
+
+    def snapshot(self) -> dict[str, Any]:
+        """The current state: ``x``, ``z``, ``vx``, ``vz``, ``omega`` (numpy float64 arrays of
+        length N, SI units, z measured from the piston's highest position) and ``time``,
+        ``piston_z``."""
+        with _engine_errors(self._core):
+            return _snapshot_dict(self._engine.snapshot())
+
+    def check(self) -> None:
+        """Verify the engine's invariants (no overlaps, every disk in the box, calendar
+        consistent).
+
+        Raises:
+            EngineError: naming the violated invariant.
+        """
+        with _engine_errors(self._core):
+            self._engine.check()
+
+    # ----- running -----------------------------------------------------------------------
+
+    def advance(self, until: float, max_events: int | None = None) -> bool:
+        """Process the events up to simulated time ``until`` (at most ``max_events`` of them).
+
+        This is the low-level step :meth:`run` is built on; warm-up, measurement, sampling and
+        snapshots happen inside the engine by simulated time, exactly as in :meth:`run`.
+
+        Returns:
+            True when the clock reached ``until``; False when ``max_events`` ran out first.
+        """
+        limit = _MAX_CHUNK_EVENTS if max_events is None else int(max_events)
+        with _engine_errors(self._core):
+            return bool(self._engine.advance(float(until), limit))
+
+    def run(self, progress: ProgressCallback | None = None) -> Result:
+        """Run to the end time and return what was measured.
+
+        What happens, in simulated time t (t = 0: piston at its lowest point):
+
+        1. Warm-up, 0 <= t < ``warmup_seconds``: the bed evolves; nothing is recorded except the
+           event counters.
+        2. Measurement, ``warmup_seconds`` <= t <= ``end_time`` (= warm-up + measurement):
+           collisions with the lid and the piston, their impulses, the energy injected and
+           dissipated are accumulated; every ``sample_interval`` seconds, at t = warmup +
+           k * sample_interval, the engine records a time-series row and adds the disks to the
+           height profiles (and to the phase-resolved profiles, by piston phase, when there are
+           phase bins). The window is cut into ``run.blocks`` equal blocks for the standard
+           errors. Samples are taken by the engine at their exact times, independently of how
+           the run is chunked.
+        3. Snapshots are taken at ``config.resolved.snapshot_times`` (the piston's lowest points,
+           t a multiple of the period, spread over the measurement).
+        4. The run ends when the clock reaches ``end_time``; events at exactly ``end_time`` are
+           processed.
+
+        The engine is driven in chunks of events, each about 0.2 s of wall time, with the GIL
+        released. Between chunks ``progress(time, end_time, events_per_second)`` is called (if
+        given) and Ctrl-C is honoured: a KeyboardInterrupt stops the run cleanly between chunks
+        and the Result returned is marked ``partial=True``, with averages over the part of the
+        measurement that was done. Calling :meth:`run` again continues from where it stopped.
+        Calling it after the end returns the same results without running anything.
+
+        Raises:
+            EngineError: the watchdog fired (too many events without time advancing) or an
+                invariant broke.
+        """
+        end = self.end_time
+        start_counts = self.counters()
+        wall_start = _time.perf_counter()
+        interrupted = False
+        try:
+            done = self.time >= end
+            while not done:
+                chunk_start = _time.perf_counter()
+                events_before = self._engine_events()
+                done = self.advance(end, self._chunk_events)
+                chunk_wall = _time.perf_counter() - chunk_start
+                chunk_events = self._engine_events() - events_before
+                self._retune_chunk(chunk_events, chunk_wall)
+                if progress is not None:
+                    rate = chunk_events / chunk_wall if chunk_wall > 0 else 0.0
+                    progress(self.time, end, rate)
+        except KeyboardInterrupt:
+            interrupted = True
+        wall = _time.perf_counter() - wall_start
+        self._wall_seconds += wall
+        return self._result(start_counts, wall, partial=interrupted or self.time < end)
+
+    # ----- internals ---------------------------------------------------------------------
+
+    def _engine_events(self) -> int:
+        return int(self._engine.counters()["events"])
+
+    def _retune_chunk(self, events: int, wall: float) -> None:
+        if events <= 0 or wall <= 0:
+            return
+        target = events * _CHUNK_WALL_SECONDS / wall
+        # Change by at most a factor 4 per chunk, so one odd chunk cannot derail the size.
+        target = min(max(target, self._chunk_events / 4), self._chunk_events * 4)
+        self._chunk_events = int(min(max(target, _MIN_CHUNK_EVENTS), _MAX_CHUNK_EVENTS))
+
+    def _result(self, start_counts: Mapping[str, int], wall: float, *, partial: bool) -> Result:
+        with _engine_errors(self._core):
+            summary = {k: _py(v) for k, v in self._engine.summary().items()}
+            timeseries = _timeseries_frame(self._engine.timeseries())
+            profiles, profiles_phase = _profile_frames(self._engine.profiles())
+            snapshots = [_snapshot_dict(s) for s in self._engine.snapshots()]
+            counters = {k: int(v) for k, v in self._engine.counters().items()}
+        collisions = counters.get("collisions", 0) - start_counts.get("collisions", 0)
+        events = counters.get("events", 0) - start_counts.get("events", 0)
+        summary.update(
+            wall_seconds=wall,
+            collisions_per_second=collisions / wall if wall > 0 else 0.0,
+            events_per_second=events / wall if wall > 0 else 0.0,
+            partial=bool(partial),
+            seed=self.config.seed,
+            vibrobox_version=__version__,
+        )
+        return Result(config=self.config, summary=summary, timeseries=timeseries,
+                      profiles=profiles, profiles_phase=profiles_phase, snapshots=snapshots,
+                      counters=counters)
+
+
+def _py(value: Any) -> Any:
+    """numpy scalars to Python numbers, so summaries serialise plainly."""
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+_SNAPSHOT_ARRAYS = ("x", "z", "vx", "vz", "omega")
+
+
+def _snapshot_dict(raw: Mapping[str, Any]) -> dict[str, Any]:
+    snap: dict[str, Any] = {k: np.asarray(raw[k], dtype=np.float64) for k in _SNAPSHOT_ARRAYS}
+    snap["time"] = float(raw["time"])
+    snap["piston_z"] = float(raw["piston_z"])
+    return snap
+
+
+def _timeseries_frame(raw: Mapping[str, Any]) -> pd.DataFrame:
+    frame = pd.DataFrame({k: np.asarray(v) for k, v in raw.items()})
+    if "measuring" in frame:
+        frame["measuring"] = frame["measuring"].astype(bool)
+    return frame
+
+
+def _profile_frames(raw: Mapping[str, Any]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    z = np.asarray(raw["z"], dtype=np.float64)
+    profiles = pd.DataFrame({
+        "z": z,
+        "density": np.asarray(raw["density"], dtype=np.float64),
+        "kinetic_energy": np.asarray(raw["kinetic_energy"], dtype=np.float64),
+    })
+    phase = np.asarray(raw.get("phase", []), dtype=np.float64).reshape(-1)
+    bins = z.size
+    density = np.asarray(raw.get("phase_density", []), dtype=np.float64)
+    energy = np.asarray(raw.get("phase_kinetic_energy", []), dtype=np.float64)
+    if phase.size == 0 or density.size == 0:
+        return profiles, pd.DataFrame({c: pd.Series(dtype=np.float64)
+                                       for c in ("phase", "z", "density", "kinetic_energy")})
+    density = density.reshape(phase.size, bins)
+    energy = energy.reshape(phase.size, bins)
+    profiles_phase = pd.DataFrame({
+        "phase": np.repeat(phase, bins),
+        "z": np.tile(z, phase.size),
+        "density": density.reshape(-1),
+        "kinetic_energy": energy.reshape(-1),
+    })
+    return profiles, profiles_phase
+
