@@ -1,0 +1,289 @@
+"""The Simulation facade, the writers and the CLI, driven by the pure-Python stand-in engine
+(tests/fake_core.py), so they are tested whether or not the Rust engine is built."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+import vibrobox as vb
+from vibrobox.cli import app, parse_set
+from vibrobox.writers import OUTPUT_FILES, check_output_dir
+
+SMALL = {"system": {"layers": 1.0}, "run": {"warmup_periods": 2, "measure_periods": 4,
+                                            "samples_per_period": 8, "blocks": 4},
+         "output": {"snapshots": 3}}
+
+
+def small() -> vb.Config:
+    return vb.Config.from_dict(SMALL)
+
+
+# ----- --set parsing ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("item, expected", [
+    ("system.layers=3", ("system.layers", 3)),
+    ("system.layers=3.5", ("system.layers", 3.5)),
+    ("run.sample_interval=1e-3", ("run.sample_interval", 1e-3)),
+    ("collisions.law=constant", ("collisions.law", "constant")),
+    ('collisions.law="constant"', ("collisions.law", "constant")),
+    ("collisions.law = mcnamara-falcon", ("collisions.law", "mcnamara-falcon")),
+    ("boundary.z=piston-lid", ("boundary.z", "piston-lid")),
+    ("output.snapshots=4", ("output.snapshots", 4)),
+    ("system.gravity=-9.8", ("system.gravity", -9.8)),
+    ("system.gravity=0", ("system.gravity", 0)),
+    ("flag=true", ("flag", True)),
+    ("collisions.piston={law = 'constant', restitution = 0.5}",
+     ("collisions.piston", {"law": "constant", "restitution": 0.5})),
+    ("a.b=x=y", ("a.b", "x=y")),
+])
+def test_parse_set(item: str, expected: tuple) -> None:
+    assert parse_set(item) == expected
+
+
+@pytest.mark.parametrize("item", ["system.layers", "=3", "system.layers="])
+def test_parse_set_refuses_malformed_items(item: str) -> None:
+    with pytest.raises(vb.ConfigError):
+        parse_set(item)
+
+
+# ----- the facade ---------------------------------------------------------------------------
+
+
+def test_run_returns_frames_and_a_full_summary(fake_engine) -> None:
+    sim = vb.Simulation(small())
+    assert sim.end_time == pytest.approx(0.3)
+    result = sim.run()
+    assert not result.partial
+    s = result.summary
+    for key in ("lid_pressure", "lid_pressure_err", "wall_seconds", "collisions_per_second",
+                "events_per_second", "partial", "seed", "vibrobox_version", "particles"):
+        assert key in s
+    assert s["partial"] is False and s["seed"] == 1 and s["vibrobox_version"] == vb.__version__
+    assert isinstance(result.timeseries, pd.DataFrame)
+    assert len(result.timeseries) == 4 * 8 + 1
+    assert result.timeseries["measuring"].dtype == bool
+    assert list(result.profiles.columns) == ["z", "density", "kinetic_energy"]
+    assert len(result.profiles) == 50
+    assert list(result.profiles_phase.columns) == ["phase", "z", "density", "kinetic_energy"]
+    assert len(result.profiles_phase) == 8 * 50
+    assert len(result.snapshots) == 3
+    assert [snap["time"] for snap in result.snapshots] == list(small().resolved.snapshot_times)
+    snap = sim.snapshot()
+    assert set(snap) == {"x", "z", "vx", "vz", "omega", "time", "piston_z"}
+    assert snap["x"].dtype.name == "float64" and snap["x"].shape == (100,)
+    sim.check()
+
+
+def test_progress_is_reported_between_chunks(fake_engine) -> None:
+    fake_engine.Engine.events_per_second = 1e9  # many chunks' worth of events
+    calls = []
+    vb.Simulation(small()).run(progress=lambda t, end, rate: calls.append((t, end, rate)))
+    assert calls and calls[-1][0] == pytest.approx(0.3)
+    assert all(end == pytest.approx(0.3) for _, end, _ in calls)
+    assert [t for t, _, _ in calls] == sorted(t for t, _, _ in calls)
+
+
+def test_ctrl_c_returns_a_partial_result_and_run_resumes(fake_engine) -> None:
+    fake_engine.Engine.events_per_second = 1e9
+    fake_engine.Engine.raise_on_call = (3, KeyboardInterrupt())
+    sim = vb.Simulation(small())
+    result = sim.run()
+    assert result.partial and result.summary["partial"] is True
+    assert sim.time < sim.end_time
+    again = sim.run()
+    assert not again.partial and sim.time == pytest.approx(sim.end_time)
+
+
+def test_engine_errors_become_vibrobox_errors(fake_engine) -> None:
+    fake_engine.Engine.raise_on_call = (1, fake_engine.EngineError("watchdog: stalled"))
+    with pytest.raises(vb.EngineError, match="watchdog"):
+        vb.Simulation(small()).run()
+    with pytest.raises(vb.ConfigError, match="particles") as info:
+        vb.Simulation(small().with_overrides({"system.particles": 10**8,
+                                              "boundary.height": 1e6}))
+    assert info.value.keys == ["particles"]
+
+
+def test_simulation_accepts_paths_dicts_and_none(fake_engine, tmp_path: Path) -> None:
+    path = tmp_path / "c.toml"
+    path.write_text(small().to_toml())
+    assert vb.Simulation(path).config.engine_config() == small().engine_config()
+    assert vb.Simulation(SMALL).config.resolved.particles == 100
+    assert vb.Simulation().config.resolved.particles == 200
+    with pytest.raises(TypeError):
+        vb.Simulation(42)  # type: ignore[arg-type]
+
+
+# ----- writers ------------------------------------------------------------------------------
+
+
+def test_result_write_makes_every_file(fake_engine, tmp_path: Path) -> None:
+    result = vb.Simulation(small()).run()
+    out = result.write(tmp_path / "out")
+    for name in OUTPUT_FILES + ("snapshots.pvd",):
+        assert (out / name).is_file(), name
+    assert len(list((out / "snapshots").glob("frame_*.vtp"))) == 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["seed"] == 1 and summary["partial"] is False
+    config = tomllib.loads((out / "config.toml").read_text())
+    assert config["vibrobox_version"] == vb.__version__
+    assert vb.Config.from_toml(out / "config.toml").engine_config() == small().engine_config()
+    assert len(pd.read_parquet(out / "timeseries.parquet")) == len(result.timeseries)
+    assert list(pd.read_parquet(out / "profiles_phase.parquet").columns) == [
+        "phase", "z", "density", "kinetic_energy"]
+    # No leftovers of the temporary directory.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_nan_in_summary_is_written_as_null(fake_engine, tmp_path: Path) -> None:
+    cfg = small().with_overrides({"run.blocks": 1})
+    out = vb.Simulation(cfg).run().write(tmp_path / "out")
+    assert json.loads((out / "summary.json").read_text())["lid_pressure_err"] is None
+
+
+def test_existing_output_dir_is_refused_then_replaced_with_force(fake_engine,
+                                                                 tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "precious.txt").write_text("keep me")
+    result = vb.Simulation(small()).run()
+    with pytest.raises(vb.OutputExistsError, match="--force"):
+        result.write(out)
+    assert (out / "precious.txt").read_text() == "keep me"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    result.write(out, force=True)
+    assert not (out / "precious.txt").exists() and (out / "summary.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_empty_output_dir_is_fine(fake_engine, tmp_path: Path) -> None:
+    (tmp_path / "out").mkdir()
+    vb.Simulation(small()).run().write(tmp_path / "out")
+    assert (tmp_path / "out" / "summary.json").is_file()
+
+
+def test_output_path_that_is_a_file(tmp_path: Path) -> None:
+    (tmp_path / "f").write_text("")
+    with pytest.raises(NotADirectoryError):
+        check_output_dir(tmp_path / "f", force=True)
+
+
+# ----- the CLI, in process ------------------------------------------------------------------
+
+runner = CliRunner()
+
+
+def write_small(tmp_path: Path) -> Path:
+    path = tmp_path / "small.toml"
+    path.write_text(small().to_toml())
+    return path
+
+
+def test_cli_run_writes_everything(fake_engine, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(out),
+                              "--set", "system.layers=1.5", "--set", "collisions.law=constant"])
+    assert res.exit_code == 0, res.output
+    for name in OUTPUT_FILES + ("snapshots.pvd",):
+        assert (out / name).is_file()
+    cfg = vb.Config.from_toml(out / "config.toml")
+    assert cfg.resolved.particles == 150 and cfg.collisions.law == "constant"
+
+
+def test_cli_without_config_runs_the_default(fake_engine, tmp_path: Path) -> None:
+    fake_engine.Engine.events_per_second = 1e6
+    res = runner.invoke(app, ["run", "--out", str(tmp_path / "o"), "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert vb.Config.from_toml(tmp_path / "o" / "config.toml").to_dict() == \
+        vb.Config.default().to_dict()
+
+
+def test_cli_config_errors_exit_2_naming_the_key(fake_engine, tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[system]\ndiameter = -0.002\n")
+    res = runner.invoke(app, ["run", str(bad), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2
+    assert "system.diameter = -0.002: must be > 0" in res.output
+    assert "Traceback" not in res.output
+    assert not (tmp_path / "o").exists()
+    res = runner.invoke(app, ["run", "--out", str(tmp_path / "o"), "--set", "system.diamter=1"])
+    assert res.exit_code == 2 and "unknown key 'system.diamter'" in res.output
+    res = runner.invoke(app, ["run", "--out", str(tmp_path / "o"), "--set", "nonsense"])
+    assert res.exit_code == 2
+    res = runner.invoke(app, ["run", str(tmp_path / "missing.toml"), "--out",
+                              str(tmp_path / "o")])
+    assert res.exit_code == 2 and "cannot read config file" in res.output
+
+
+def test_cli_refuses_a_non_empty_output_dir(fake_engine, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "old.txt").write_text("old")
+    res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(out)])
+    assert res.exit_code == 2 and "--force" in res.output
+    assert sorted(p.name for p in out.iterdir()) == ["old.txt"]
+    res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(out), "--force",
+                              "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert not (out / "old.txt").exists() and (out / "summary.json").is_file()
+
+
+def test_cli_engine_errors_exit_1(fake_engine, tmp_path: Path) -> None:
+    fake_engine.Engine.raise_on_call = (1, fake_engine.EngineError("overlap of disks 3 and 4"))
+    res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 1
+    assert "engine error: overlap of disks 3 and 4" in res.output
+    assert "Traceback" not in res.output
+    fake_engine.Engine.raise_on_call = (1, fake_engine.EngineError("overlap of disks 3 and 4"))
+    res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(tmp_path / "o"),
+                              "--debug"])
+    assert res.exit_code == 1 and "Traceback" in res.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_ctrl_c_writes_partial_results(fake_engine, tmp_path: Path) -> None:
+    fake_engine.Engine.events_per_second = 1e9
+    fake_engine.Engine.raise_on_call = (2, KeyboardInterrupt())
+    res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 130
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["partial"] is True
+
+
+def test_cli_version() -> None:
+    res = runner.invoke(app, ["--version"])
+    assert res.exit_code == 0 and vb.__version__ in res.output
+
+
+def test_cli_bench_json(fake_engine, monkeypatch) -> None:
+    fake_engine.Engine.events_per_second = 1e8
+    res = runner.invoke(app, ["bench", "--json", "--quick"])
+    assert res.exit_code == 0, res.output
+    cases = json.loads(res.stdout)
+    assert [c["name"] for c in cases] == ["elastic-periodic", "paper-bed"]
+    for c in cases:
+        for key in ("particles", "collisions_per_second", "events_per_second",
+                    "bytes_per_particle", "simulated_seconds_per_wall_second"):
+            assert key in c
+    assert cases[0]["particles"] == 10_000
+
+
+def test_bench_configs_are_what_they_claim() -> None:
+    from vibrobox.bench import CASES
+
+    elastic = CASES["elastic-periodic"].build(False)
+    assert elastic.boundary.z == "periodic" and elastic.system.gravity == 0.0
+    assert elastic.resolved.particles == 10_000
+    assert elastic.system.width == pytest.approx(elastic.resolved.height)
+    assert elastic.resolved.area_fraction == pytest.approx(0.5)
+    assert elastic.resolved.pair_law == {"law": "constant", "restitution": 1.0}
+    assert elastic.collisions.contact_time == 0.0
+    bed = CASES["paper-bed"].build(False)
+    assert bed.resolved.layers == 4.0 and bed.piston.frequency == 20.0
+    assert bed.resolved.pair_law["law"] == "mcnamara-falcon" and bed.system.gravity == 9.8
