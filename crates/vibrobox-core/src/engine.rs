@@ -733,10 +733,13 @@ impl<C: Calendar> Engine<C> {
     /// Next cell crossing of disk i.
     fn predict_cell(&mut self, i: usize) {
         let Some(grid) = &self.grid else { return };
-        let d = self.disks[i];
+        // From the state now, not at the local time: under gravity a disk can leave a cell
+        // through the face it came in by, and a root before now would be a crossing already made.
+        let now = self.now;
+        let (p, v) = self.disks[i].at(now, self.gravity);
         let (xlo, xhi, zlo, zhi) = grid.faces(i);
-        let ex = toi_disk_cell_x(d.pos.x, d.vel.x, xlo, xhi);
-        let ez = toi_disk_cell_z(d.pos.z, d.vel.z, self.gravity, zlo, zhi).map(|(tau, s)| (tau, 2 * s));
+        let ex = toi_disk_cell_x(p.x, v.x, xlo, xhi);
+        let ez = toi_disk_cell_z(p.z, v.z, self.gravity, zlo, zhi).map(|(tau, s)| (tau, 2 * s));
         let best = match (ex, ez) {
             (Some(a), Some(b)) => Some(if a.0 <= b.0 { a } else { b }),
             (a, None) => a,
@@ -745,7 +748,7 @@ impl<C: Calendar> Engine<C> {
         let s = &mut self.slots[i];
         match best {
             Some((tau, dir)) => {
-                s.cell_time = (d.t + tau).max(self.now);
+                s.cell_time = now + tau;
                 s.cell_dir = dir;
             }
             None => s.cell_time = f64::INFINITY,
