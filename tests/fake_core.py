@@ -98,7 +98,8 @@ class Engine:
                     "piston_collision_rate", "piston_impulse", "temperature",
                     "rotational_temperature", "power_injected", "power_dissipated"):
             out[key] = 1.0
-            out[f"{key}_err"] = float("nan") if self.cfg["blocks"] == 1 else 0.1
+            out[f"{key}_err"] = 0.1
+        out["rotational_temperature_err"] = float("nan")
         if self.cfg["boundary"] == "periodic":
             out["virial_pressure"] = 1.0
             out["virial_pressure_err"] = 0.1

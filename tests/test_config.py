@@ -161,7 +161,7 @@ def test_snapshots_are_distinct_lowest_points_in_the_window(k: int, warm: float,
                                                             measure: float) -> None:
     base = Config.default().with_overrides({"run.warmup_periods": warm,
                                             "run.measure_periods": measure,
-                                            "run.blocks": 1})
+                                            "run.blocks": 2})
     try:
         cfg = base.with_overrides({"output.snapshots": k})
     except vb.ConfigError as exc:
@@ -173,6 +173,13 @@ def test_snapshots_are_distinct_lowest_points_in_the_window(k: int, warm: float,
     assert all(abs(p - round(p)) < 1e-6 for p in periods)
     assert len({round(p) for p in periods}) == k
     assert all(r.warmup_seconds - 1e-12 <= t <= r.end_time + 1e-12 for t in r.snapshot_times)
+
+
+def test_periodic_box_is_at_least_three_diameters_high() -> None:
+    run = {"warmup_seconds": 0.1, "measure_seconds": 1.0, "sample_interval": 0.01}
+    with pytest.raises(vb.ConfigError) as info:
+        Config.from_dict({"boundary": {"z": "periodic", "height": 0.005}, "run": run})
+    assert info.value.keys == ["boundary.height"] and "3 diameters" in str(info.value)
 
 
 def test_snapshots_without_piston_span_the_measurement() -> None:
@@ -317,7 +324,7 @@ def test_configs_are_immutable() -> None:
     ({"system.width": 0.005}, "system.width", "3 diameters"),
     ({"system.layers": 0.0}, "system.layers", "must be > 0"),
     ({"system.layers": 0.001}, "system.layers", "at least 1"),
-    ({"system.particles": 0}, "system.particles", "must be an integer >= 1"),
+    ({"system.particles": 0}, "system.particles", "must be an integer in [1, "),
     ({"system.particles": 2.5}, "system.particles", "must be an integer"),
     ({"system.gravity": "down"}, "system.gravity", "must be a number"),
     ({"system.gravity": math.inf}, "system.gravity", "finite"),
@@ -342,14 +349,18 @@ def test_configs_are_immutable() -> None:
     ({"run.warmup_periods": -1.0}, "run.warmup_periods", ">= 0"),
     ({"run.measure_periods": 0.0}, "run.measure_periods", "> 0"),
     ({"run.measure_seconds": 0.0}, "run.measure_seconds", "> 0"),
-    ({"run.samples_per_period": 0}, "run.samples_per_period", ">= 1"),
+    ({"run.samples_per_period": 0}, "run.samples_per_period", "in [1, 10000]"),
     ({"run.sample_interval": -0.1}, "run.sample_interval", "> 0"),
-    ({"run.blocks": 0}, "run.blocks", ">= 1"),
-    ({"run.blocks": 10**6}, "run.blocks", "samples"),
-    ({"run.watchdog_events": 0}, "run.watchdog_events", ">= 1"),
+    ({"run.blocks": 1}, "run.blocks", "in [2, 10000]"),
+    ({"run.blocks": 100, "run.measure_periods": 1}, "run.blocks", "only 32 samples"),
+    ({"run.watchdog_events": 999}, "run.watchdog_events", ">= 1000"),
+    ({"run.samples_per_period": 20000}, "run.samples_per_period", "in [1, 10000]"),
+    ({"run.sample_interval": 1e-9}, "run.sample_interval", "more than 5e+08 samples"),
+    ({"system.particles": 10**9}, "system.particles", "in [1, 200000000]"),
+    ({"output.profile_bins": 10**6}, "output.profile_bins", "in [1, 100000]"),
     ({"run.watchdog_seconds": 0.0}, "run.watchdog_seconds", "> 0"),
     ({"output.snapshots": -1}, "output.snapshots", ">= 0"),
-    ({"output.profile_bins": 0}, "output.profile_bins", ">= 1"),
+    ({"output.profile_bins": 0}, "output.profile_bins", "in [1, 100000]"),
     ({"version": 2}, "version", "must be 1"),
     ({"seed": -1}, "seed", "in [0, "),
     ({"seed": True}, "seed", "must be an integer"),

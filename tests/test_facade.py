@@ -143,9 +143,8 @@ def test_result_write_makes_every_file(fake_engine, tmp_path: Path) -> None:
 
 
 def test_nan_in_summary_is_written_as_null(fake_engine, tmp_path: Path) -> None:
-    cfg = small().with_overrides({"run.blocks": 1})
-    out = vb.Simulation(cfg).run().write(tmp_path / "out")
-    assert json.loads((out / "summary.json").read_text())["lid_pressure_err"] is None
+    out = vb.Simulation(small()).run().write(tmp_path / "out")
+    assert json.loads((out / "summary.json").read_text())["rotational_temperature_err"] is None
 
 
 def test_existing_output_dir_is_refused_then_replaced_with_force(fake_engine,

@@ -49,7 +49,7 @@ def elastic_periodic(quick: bool = False) -> Config:
         # About 6e6 collisions per simulated second (Enskog, chi(0.5) ~ 3.1); the budget, not
         # the measurement length, ends the timed part.
         "run": {"warmup_seconds": 0.002 if quick else 0.01, "measure_seconds": 10.0,
-                "sample_interval": 0.01, "blocks": 1},
+                "sample_interval": 0.01, "blocks": 2},
     })
 
 
@@ -60,7 +60,7 @@ def paper_bed(quick: bool = False) -> Config:
         "system": {"layers": 4.0},
         "piston": {"frequency": 20.0},
         "run": {"warmup_periods": 2.0 if quick else 20.0, "measure_periods": 200.0,
-                "blocks": 1},
+                "blocks": 2},
     })
 
 

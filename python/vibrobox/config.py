@@ -57,6 +57,9 @@ CONFIG_VERSION = 1
 #: 0.907; beyond this bound the initial placement could not find room for the disks.
 MAX_AREA_FRACTION = 0.8
 
+#: Upper bound on the number of samples over a run (the engine keeps every one in memory).
+MAX_SAMPLES = 5e8
+
 BoundaryKind = Literal["piston-lid", "walls", "periodic"]
 LawName = Literal["mcnamara-falcon", "constant"]
 
@@ -117,7 +120,8 @@ class SystemConfig(_Table):
     """``[system]``: the disks and the box width."""
 
     layers: float | None = _num(None, "number of layers n = N d / L (default 2.0)", gt=0)
-    particles: int | None = _num(None, "number of disks N (exclusive with layers)", ge=1)
+    particles: int | None = _num(None, "number of disks N (exclusive with layers)", ge=1,
+                                  le=200_000_000)
     diameter: float = _num(0.002, "disk diameter d [m]", gt=0)
     mass: float = _num(3e-5, "disk mass m [kg]", gt=0)
     width: float = _num(0.20, "box width L, periodic in x [m]", gt=0)
@@ -179,10 +183,12 @@ class RunConfig(_Table):
     measure_periods: float | None = _num(None, "measurement length in periods (default 200)",
                                          gt=0)
     measure_seconds: float | None = _num(None, "measurement length [s]", gt=0)
-    samples_per_period: int | None = _num(None, "samples per piston period (default 32)", ge=1)
+    samples_per_period: int | None = _num(None, "samples per piston period (default 32)", ge=1,
+                                           le=10_000)
     sample_interval: float | None = _num(None, "time between samples [s]", gt=0)
-    blocks: int = _num(20, "blocks for the standard errors", ge=1)
-    watchdog_events: int = _num(1_000_000, "watchdog: max events within watchdog_seconds", ge=1)
+    blocks: int = _num(20, "blocks for the standard errors", ge=2, le=10_000)
+    watchdog_events: int = _num(1_000_000, "watchdog: max events within watchdog_seconds",
+                                ge=1000)
     watchdog_seconds: float = _num(1e-9, "watchdog: simulated time window [s]", gt=0)
 
 
@@ -190,7 +196,7 @@ class OutputConfig(_Table):
     """``[output]``: what is recorded besides the summary and time series."""
 
     snapshots: int = _num(0, "number of snapshots over the measurement", ge=0)
-    profile_bins: int = _num(50, "height bins of the profiles", ge=1)
+    profile_bins: int = _num(50, "height bins of the profiles", ge=1, le=100_000)
 
 
 # The model of each table, by its dotted path, for error messages.
@@ -542,6 +548,10 @@ def _resolve(cfg: Config) -> Resolved:
     else:
         gap = b.lid_gap if b.lid_gap is not None else _DEFAULT_LID_GAP
         h_key, h_value, height = "boundary.lid_gap", gap, rest_height + gap
+    if b.z == "periodic" and not height >= 3 * s.diameter:
+        raise _problem(h_key, h_value, f"gives a box height h = {_fmt_num(height)} m; must be at "
+                                       f"least 3 diameters ({_fmt_num(3 * s.diameter)} m) when "
+                                       f"periodic in z")
     if not height >= s.diameter:
         where = ("puts the lid at h = h0 + lid_gap" if h_key == "boundary.lid_gap"
                  else "puts the lid at h")
@@ -606,6 +616,11 @@ def _resolve(cfg: Config) -> Resolved:
                        f"{no_piston}, so give the sampling in seconds: run.sample_interval")
     else:
         raise _missing("run.sample_interval", f"{no_piston}, so sampling is given in seconds")
+    if (warmup_seconds + measure_seconds) / sample_interval > MAX_SAMPLES:
+        key = "run.sample_interval" if run.sample_interval is not None else "run.samples_per_period"
+        raise _problem(key, run.sample_interval or run.samples_per_period or
+                       _DEFAULT_SAMPLES_PER_PERIOD,
+                       f"gives more than {MAX_SAMPLES:.0e} samples over the run; sample less often")
     samples = math.floor(measure_seconds / sample_interval * (1 + 1e-12))
     if run.blocks > samples:
         raise _problem("run.blocks", run.blocks,
@@ -689,6 +704,14 @@ def _field_allowed(loc: tuple[str, ...]) -> str:
     return extra.get("allowed", "") if isinstance(extra, dict) else ""
 
 
+def _field_is_int(loc: tuple[str, ...]) -> bool:
+    model = _TABLES.get(loc[:-1])
+    if model is None or loc[-1] not in model.model_fields:
+        return False
+    annotation = model.model_fields[loc[-1]].annotation
+    return annotation is int or annotation == (int | None)
+
+
 _TYPE_WORDS = {
     "int_type": "an integer", "int_from_float": "an integer", "int_parsing": "an integer",
     "float_type": "a number", "float_parsing": "a number", "string_type": "a string",
@@ -722,6 +745,8 @@ def _config_error(exc: ValidationError) -> ConfigError:
                        + (f" {allowed}" if allowed else ""))
         elif kind in _RANGE_ERRORS:
             allowed = _field_allowed(loc) or err["msg"]
+            if _field_is_int(loc):
+                allowed = f"an integer {allowed}"
             message = f"{key} = {_fmt_value(value)}: must be {allowed}"
         elif kind == "missing":
             message = f"{key} is required"
