@@ -1,1 +1,204 @@
+//! The thin Python shell around vibrobox-core: one `Engine` class, numpy conversion, error
+//! mapping, and the GIL released while events run. The ergonomics live in the Python package
+//! (`vibrobox.Simulation`); this layer stays dumb on purpose.
 
+use numpy::{PyArray1, PyArray2};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use vibrobox_core::{EngineConfig, Error, Frame};
+
+create_exception!(_core, ConfigError, PyValueError, "A configuration value is invalid; the message names the key.");
+create_exception!(_core, EngineError, PyRuntimeError, "The engine failed: stall (watchdog), invariant violation, or internal error.");
+
+fn to_py(e: Error) -> PyErr {
+    match e {
+        Error::Config { .. } => ConfigError::new_err(e.to_string()),
+        _ => EngineError::new_err(e.to_string()),
+    }
+}
+
+fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// Runs `f`, turning a Rust panic into an `EngineError` (a panic never crosses into Python).
+fn guarded<T>(poisoned: &mut bool, f: impl FnOnce() -> Result<T, Error>) -> PyResult<T> {
+    if *poisoned {
+        return Err(EngineError::new_err("the engine failed earlier and its state cannot be trusted; start a new one"));
+    }
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(r) => r.map_err(to_py),
+        Err(p) => {
+            *poisoned = true;
+            Err(EngineError::new_err(format!("internal error in vibrobox-core: {}", panic_message(p))))
+        }
+    }
+}
+
+/// The event-driven engine. Construct it from the resolved engine config as JSON.
+#[pyclass(module = "vibrobox._core")]
+struct Engine {
+    inner: vibrobox_core::Engine,
+    poisoned: bool,
+}
+
+fn frame_dict<'py>(py: Python<'py>, f: &Frame) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("time", f.time)?;
+    d.set_item("piston_z", f.piston_z)?;
+    d.set_item("x", PyArray1::from_slice(py, &f.x))?;
+    d.set_item("z", PyArray1::from_slice(py, &f.z))?;
+    d.set_item("vx", PyArray1::from_slice(py, &f.vx))?;
+    d.set_item("vz", PyArray1::from_slice(py, &f.vz))?;
+    d.set_item("omega", PyArray1::from_slice(py, &f.omega))?;
+    Ok(d)
+}
+
+#[pymethods]
+impl Engine {
+    #[new]
+    fn new(config_json: &str) -> PyResult<Self> {
+        let mut poisoned = false;
+        let inner = guarded(&mut poisoned, || {
+            let cfg = EngineConfig::from_json(config_json)?;
+            vibrobox_core::Engine::new(cfg)
+        })?;
+        Ok(Engine { inner, poisoned })
+    }
+
+    /// Processes events with time <= `until` [s], at most `max_events` of them; True when the
+    /// clock reached `until`. The GIL is released meanwhile.
+    fn advance(&mut self, py: Python<'_>, until: f64, max_events: u64) -> PyResult<bool> {
+        let Engine { inner, poisoned } = self;
+        py.detach(|| guarded(poisoned, || inner.advance(until, max_events)))
+    }
+
+    /// Simulated time [s]; t = 0 is the piston's lowest point.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+
+    /// End of the measurement, warm-up + measurement [s].
+    #[getter]
+    fn end_time(&self) -> f64 {
+        self.inner.end_time()
+    }
+
+    /// Event counts since t = 0.
+    fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.counters();
+        let d = PyDict::new(py);
+        let wall = if self.inner.config().boundary == vibrobox_core::BoundaryZ::Walls { c.piston_collisions + c.lid_collisions } else { 0 };
+        for (k, v) in [
+            ("events", c.events),
+            ("collisions", c.collisions()),
+            ("pair_collisions", c.pair_collisions),
+            ("piston_collisions", c.piston_collisions),
+            ("lid_collisions", c.lid_collisions),
+            ("wall_collisions", wall),
+            ("tc_elastic_collisions", c.tc_elastic_collisions),
+            ("cell_crossings", c.cell_crossings),
+            ("stale_events", c.stale_events),
+            ("piston_searches", c.piston_searches),
+            ("samples", c.samples),
+        ] {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// Time averages with standard errors (`_err` twins) and the run's counters.
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        const COUNTS: [&str; 9] = ["particles", "events", "collisions", "pair_collisions", "piston_collisions", "lid_collisions", "tc_elastic_collisions", "cell_crossings", "stale_events"];
+        for (k, v) in self.inner.summary() {
+            if COUNTS.contains(&k.as_str()) {
+                d.set_item(k, v as u64)?;
+            } else {
+                d.set_item(k, v)?;
+            }
+        }
+        Ok(d)
+    }
+
+    /// Equal-length numpy columns, one row per sample (warm-up included).
+    fn timeseries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.inner.timeseries();
+        let d = PyDict::new(py);
+        d.set_item("time", PyArray1::from_slice(py, &s.time))?;
+        d.set_item("piston_phase", PyArray1::from_slice(py, &s.piston_phase))?;
+        d.set_item("piston_z", PyArray1::from_slice(py, &s.piston_z))?;
+        d.set_item("kinetic_energy", PyArray1::from_slice(py, &s.kinetic_energy))?;
+        d.set_item("rotational_energy", PyArray1::from_slice(py, &s.rotational_energy))?;
+        d.set_item("potential_energy", PyArray1::from_slice(py, &s.potential_energy))?;
+        d.set_item("pair_collisions", PyArray1::from_slice(py, &s.pair_collisions))?;
+        d.set_item("lid_momentum", PyArray1::from_slice(py, &s.lid_momentum))?;
+        d.set_item("piston_momentum", PyArray1::from_slice(py, &s.piston_momentum))?;
+        d.set_item("measuring", PyArray1::from_slice(py, &s.measuring))?;
+        Ok(d)
+    }
+
+    /// Height profiles: time-averaged (1-D) and phase-resolved (2-D, [phase, bin]).
+    fn profiles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = self.inner.profiles();
+        let d = PyDict::new(py);
+        let bins = p.z.len();
+        let rows = p.phase.len();
+        let as_2d = |v: &[f64]| -> PyResult<Bound<'py, PyArray2<f64>>> {
+            let rows_v: Vec<Vec<f64>> = if rows == 0 { vec![] } else { v.chunks(bins).map(|c| c.to_vec()).collect() };
+            if rows == 0 {
+                return Ok(PyArray2::zeros(py, [0, bins], false));
+            }
+            PyArray2::from_vec2(py, &rows_v).map_err(|e| EngineError::new_err(e.to_string()))
+        };
+        d.set_item("z", PyArray1::from_slice(py, &p.z))?;
+        d.set_item("density", PyArray1::from_slice(py, &p.density))?;
+        d.set_item("kinetic_energy", PyArray1::from_slice(py, &p.kinetic_energy))?;
+        d.set_item("phase", PyArray1::from_slice(py, &p.phase))?;
+        d.set_item("phase_density", as_2d(&p.phase_density)?)?;
+        d.set_item("phase_kinetic_energy", as_2d(&p.phase_kinetic_energy)?)?;
+        Ok(d)
+    }
+
+    /// The current state: x, z, vx, vz, omega (numpy) and time, piston_z.
+    fn snapshot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        frame_dict(py, &self.inner.frame())
+    }
+
+    /// The snapshots recorded at the requested times.
+    fn snapshots<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let l = PyList::empty(py);
+        for f in self.inner.frames() {
+            l.append(frame_dict(py, f)?)?;
+        }
+        Ok(l)
+    }
+
+    /// Verifies the invariants (overlaps, containment, calendar); raises EngineError if broken.
+    fn check(&mut self) -> PyResult<()> {
+        let Engine { inner, poisoned } = self;
+        guarded(poisoned, || inner.check())
+    }
+
+    /// Bytes of memory held by the engine.
+    fn memory_bytes(&self) -> usize {
+        self.inner.memory_bytes()
+    }
+}
+
+/// vibrobox's compiled engine.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("ConfigError", m.py().get_type::<ConfigError>())?;
+    m.add("EngineError", m.py().get_type::<EngineError>())?;
+    m.add_class::<Engine>()?;
+    Ok(())
+}
