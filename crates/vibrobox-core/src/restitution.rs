@@ -18,6 +18,7 @@ pub enum Restitution {
     },
     /// McNamara & Falcon, PRE 71, 031302 (2005), Eq. (1): viscoelastic (1 − r ∝ v^{1/5}) below
     /// the yield velocity v0, plastic (r ∝ v^{−1/4}) above it, joined continuously at r(v0) = r0.
+    #[serde(rename = "mcnamara-falcon")]
     McNamaraFalcon {
         /// r at the yield velocity, in (0, 1].
         r0: f64,
