@@ -51,7 +51,7 @@ class Engine:
         self._vz = cfg["initial_speed"] * np.sin(angle)
         self._omega = np.zeros(n)
         self._samples: list[float] = []
-        self._next_sample = cfg["warmup_seconds"]
+        self._next_sample = 0.0
         self._snapshot_times = list(cfg["snapshot_times"])
         self._snapshots: list[dict] = []
 
@@ -79,8 +79,7 @@ class Engine:
             self._snapshots.append(self.snapshot())
         while self._next_sample <= new_time + 1e-15:
             self._samples.append(self._next_sample)
-            self._next_sample = self.cfg["warmup_seconds"] + len(self._samples) * self.cfg[
-                "sample_interval"]
+            self._next_sample = len(self._samples) * self.cfg["sample_interval"]
         self.time = new_time
         return new_time >= target
 
@@ -119,7 +118,7 @@ class Engine:
                 "kinetic_energy": np.ones(n), "rotational_energy": np.zeros(n),
                 "potential_energy": np.ones(n), "pair_collisions": np.arange(n, dtype=np.int64),
                 "lid_momentum": np.zeros(n), "piston_momentum": np.zeros(n),
-                "measuring": np.ones(n, dtype=bool)}
+                "measuring": t >= self.cfg["warmup_seconds"]}
 
     def profiles(self) -> dict:
         bins = self.cfg["profile_bins"]

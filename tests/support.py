@@ -26,7 +26,8 @@ requires_core = pytest.mark.skipif(
     not HAVE_CORE, reason="the compiled engine vibrobox._core is not built")
 
 
-def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+def run_cli(*args: str, cwd: Path | None = None,
+            timeout: float = 300) -> subprocess.CompletedProcess:
     """Run ``python -m vibrobox ARGS`` in a subprocess, capturing its output."""
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(

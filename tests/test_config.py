@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 
 import pytest
+import vibrobox as vb
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-import vibrobox as vb
+from vibrobox._compat import tomllib
 from vibrobox.config import MAX_AREA_FRACTION, Config
 
 
@@ -310,7 +309,7 @@ def test_from_toml_reads_a_file(tmp_path) -> None:
 
 def test_configs_are_immutable() -> None:
     cfg = Config.default()
-    with pytest.raises(Exception):
+    with pytest.raises(ValueError):  # pydantic's frozen-instance error
         cfg.seed = 3  # type: ignore[misc]
 
 

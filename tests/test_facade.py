@@ -4,14 +4,13 @@
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
-
 import vibrobox as vb
+from typer.testing import CliRunner
+from vibrobox._compat import tomllib
 from vibrobox.cli import app, parse_set
 from vibrobox.writers import OUTPUT_FILES, check_output_dir
 
@@ -67,7 +66,8 @@ def test_run_returns_frames_and_a_full_summary(fake_engine) -> None:
         assert key in s
     assert s["partial"] is False and s["seed"] == 1 and s["vibrobox_version"] == vb.__version__
     assert isinstance(result.timeseries, pd.DataFrame)
-    assert len(result.timeseries) == 4 * 8 + 1
+    assert len(result.timeseries) == (2 + 4) * 8 + 1
+    assert result.timeseries["measuring"].sum() == 4 * 8 + 1
     assert result.timeseries["measuring"].dtype == bool
     assert list(result.profiles.columns) == ["z", "density", "kinetic_energy"]
     assert len(result.profiles) == 50

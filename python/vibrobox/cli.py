@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import json
 import sys
-import tomllib
 import traceback
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import (
     BarColumn,
     Progress,
@@ -28,6 +28,7 @@ from rich.progress import (
 from rich.table import Table
 from rich.text import Text
 
+from vibrobox._compat import tomllib
 from vibrobox._version import __version__
 from vibrobox.config import Config
 from vibrobox.errors import ConfigError, EngineError, OutputExistsError
@@ -130,7 +131,7 @@ def _summary_table(summary: dict[str, Any]) -> Table:
     ):
         if key in summary:
             err = summary.get(f"{key}_err")
-            table.add_row(f"{key} [{unit}]", f"{summary[key]:.5g}",
+            table.add_row(escape(f"{key} [{unit}]"), f"{summary[key]:.5g}",
                           f"{err:.2g}" if isinstance(err, (int, float)) else "")
     for key in ("particles", "collisions", "pair_collisions", "tc_elastic_collisions", "events",
                 "simulated_seconds", "measured_seconds", "wall_seconds",
@@ -144,7 +145,7 @@ def _summary_table(summary: dict[str, Any]) -> Table:
 @app.command()
 def run(
     config: Annotated[
-        Optional[Path],
+        Path | None,
         typer.Argument(help="Config file (TOML). Without it the default config runs: the "
                             "paper's bed, n = 2, f = 20 Hz, r(v).",
                        show_default=False),
@@ -153,7 +154,7 @@ def run(
         Path, typer.Option("--out", "-o", help="Output directory (must not exist or be empty).")
     ] = ...,  # type: ignore[assignment]
     set_: Annotated[
-        Optional[list[str]],
+        list[str] | None,
         typer.Option("--set", "-s", help="Override a config key: section.key=value (the value "
                                          "is read as TOML; a bare word is a string). Repeatable.",
                      show_default=False),
@@ -161,8 +162,12 @@ def run(
     force: Annotated[
         bool, typer.Option("--force", help="Replace a non-empty output directory.")
     ] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar or summary.")] = False,
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks of engine errors.")] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="No progress bar or summary.")
+    ] = False,
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Show tracebacks of engine errors.")
+    ] = False,
 ) -> None:
     """Run one simulation: warm-up, then measurement; write the results into --out."""
     try:
@@ -233,9 +238,11 @@ def _run_with_progress(sim: Any, quiet: bool) -> Any:
 @app.command()
 def bench(
     as_json: Annotated[bool, typer.Option("--json", help="Print the results as JSON.")] = False,
-    quick: Annotated[bool, typer.Option("--quick", help="Small collision budgets (smoke test).")] = False,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Small collision budgets (smoke test).")
+    ] = False,
     case: Annotated[
-        Optional[list[str]],
+        list[str] | None,
         typer.Option("--case", help="Run only this case (repeatable).", show_default=False),
     ] = None,
 ) -> None:
@@ -261,8 +268,7 @@ def bench(
         sys.stdout.write(json.dumps(results, indent=2) + "\n")
         return
     table = Table(title=f"vibrobox {__version__} bench" + (" (quick)" if quick else ""))
-    for col in ("case", "N", "collisions", "collisions/s", "events/s", "sim s / wall s",
-                "bytes/particle"):
+    for col in ("case", "N", "collisions", "coll/s", "events/s", "sim s/s", "B/disk"):
         table.add_column(col, justify="left" if col == "case" else "right")
     for r in results:
         table.add_row(r["name"], str(r["particles"]), f"{r['collisions']:,}",

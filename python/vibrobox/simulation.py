@@ -95,9 +95,10 @@ class Result:
             ``measured_seconds``) plus ``wall_seconds``, ``collisions_per_second``,
             ``events_per_second`` (for this run call), ``partial``, ``seed`` and
             ``vibrobox_version``.
-        timeseries: one row per sample: ``time``, ``piston_phase``, ``piston_z``,
-            ``kinetic_energy``, ``rotational_energy``, ``potential_energy``,
-            ``pair_collisions``, ``lid_momentum``, ``piston_momentum``, ``measuring``.
+        timeseries: one row per sample, warm-up included: ``time``, ``piston_phase``,
+            ``piston_z``, ``kinetic_energy``, ``rotational_energy``, ``potential_energy``,
+            ``pair_collisions``, ``lid_momentum``, ``piston_momentum``, ``measuring`` (True
+            for the samples of the measurement window).
         profiles: time-averaged height profiles: ``z`` (bin centres [m]), ``density`` (number
             per unit area [1/m^2]), ``kinetic_energy`` (per particle [J]).
         profiles_phase: phase-resolved profiles in long form: ``phase``, ``z``, ``density``,
@@ -215,19 +216,21 @@ class Simulation:
 
         What happens, in simulated time t (t = 0: piston at its lowest point):
 
-        1. Warm-up, 0 <= t < ``warmup_seconds``: the bed evolves; nothing is recorded except the
-           event counters.
-        2. Measurement, ``warmup_seconds`` <= t <= ``end_time`` (= warm-up + measurement):
+        1. Samples: every ``sample_interval`` seconds, at t = k * sample_interval from t = 0,
+           the engine records a time-series row (energies, piston position and phase,
+           cumulative collision counts and momenta). Samples are taken at their exact times,
+           independently of how the run is chunked.
+        2. Warm-up, 0 <= t < ``warmup_seconds``: the bed evolves; samples are recorded with
+           ``measuring = False`` and enter no average.
+        3. Measurement, ``warmup_seconds`` <= t <= ``end_time`` (= warm-up + measurement):
            collisions with the lid and the piston, their impulses, the energy injected and
-           dissipated are accumulated; every ``sample_interval`` seconds, at t = warmup +
-           k * sample_interval, the engine records a time-series row and adds the disks to the
-           height profiles (and to the phase-resolved profiles, by piston phase, when there are
-           phase bins). The window is cut into ``run.blocks`` equal blocks for the standard
-           errors. Samples are taken by the engine at their exact times, independently of how
-           the run is chunked.
-        3. Snapshots are taken at ``config.resolved.snapshot_times`` (the piston's lowest points,
+           dissipated are accumulated; each sample (``measuring = True``) also adds the disks to
+           the height profiles (and to the phase-resolved profiles, by piston phase, when there
+           are phase bins). The window is cut into ``run.blocks`` equal blocks for the standard
+           errors.
+        4. Snapshots are taken at ``config.resolved.snapshot_times`` (the piston's lowest points,
            t a multiple of the period, spread over the measurement).
-        4. The run ends when the clock reaches ``end_time``; events at exactly ``end_time`` are
+        5. The run ends when the clock reaches ``end_time``; events at exactly ``end_time`` are
            processed.
 
         The engine is driven in chunks of events, each about 0.2 s of wall time, with the GIL
