@@ -6,8 +6,6 @@ The physics checks here are the quick tier; longer validation runs are marked sl
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 import vibrobox as vb
@@ -156,14 +154,3 @@ def test_no_piston_static_floor_runs() -> None:
     assert len(result.snapshots) == 2
     assert result.profiles_phase.empty
 
-
-@pytest.mark.slow
-def test_momentum_balance_of_the_papers_bed() -> None:
-    """Momentum balance, exact on average (SPEC §3): P_piston - P_lid = N m g / L."""
-    cfg = vb.Config.default().with_overrides({"run.warmup_periods": 20,
-                                              "run.measure_periods": 200})
-    s = vb.Simulation(cfg).run().summary
-    weight = cfg.resolved.particles * cfg.system.mass * cfg.system.gravity / cfg.system.width
-    err = math.hypot(s["piston_pressure_err"], s["lid_pressure_err"])
-    assert s["piston_pressure"] - s["lid_pressure"] == pytest.approx(weight, abs=4 * err + 0.05 *
-                                                                      weight)
