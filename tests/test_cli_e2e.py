@@ -7,13 +7,17 @@ run and write every output file.
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pandas as pd
 import pytest
 import vibrobox as vb
-from support import ROOT, requires_core, run_cli
+from support import ROOT, cli_env, requires_core, run_cli
 from vibrobox._compat import tomllib
 from vibrobox.writers import OUTPUT_FILES
 
@@ -114,3 +118,25 @@ def test_bench_quick_json() -> None:
         assert case["simulated_seconds_per_wall_second"] > 0
     assert cases["elastic-periodic"]["particles"] == 10_000
     assert cases["paper-bed"]["particles"] == 400
+
+
+def test_ctrl_c_stops_the_run_and_writes_partial_results(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    # A long run whose 10 000 blocks each last 10 periods, so some complete before Ctrl-C.
+    args = [sys.executable, "-m", "vibrobox", "run", "--out", str(out), "--quiet",
+            "--set", "run.measure_periods=100000", "--set", "run.blocks=10000"]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=cli_env(),
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    started = time.monotonic()
+    _, stderr = proc.communicate(timeout=60)
+    assert time.monotonic() - started < 10
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["partial"] is True
+    assert 0 < summary["simulated_seconds"] < 5002.5
+    for name in OUTPUT_FILES:
+        assert (out / name).is_file()

@@ -81,7 +81,8 @@ def _overrides(items: list[str]) -> dict[str, Any]:
 
 
 def _fail(message: str, code: int) -> typer.Exit:
-    _err.print(Text("error: ", style="bold red") + Text(message))
+    # soft_wrap: long messages stay on one line in logs, where they can be searched.
+    _err.print(Text("error: ", style="bold red") + Text(message), soft_wrap=True)
     return typer.Exit(code)
 
 
@@ -210,7 +211,7 @@ def run(
         _out.print(f"results written to {path}")
     if result.partial:
         _err.print(f"[yellow]interrupted at t = {sim.time:.4g} s of {sim.end_time:.4g} s; "
-                   f"partial results written to {path}[/yellow]")
+                   f"partial results written to {path}[/yellow]", soft_wrap=True)
         raise typer.Exit(EXIT_INTERRUPTED)
 
 

@@ -236,8 +236,10 @@ class Simulation:
         The engine is driven in chunks of events, each about 0.2 s of wall time, with the GIL
         released. Between chunks ``progress(time, end_time, events_per_second)`` is called (if
         given) and Ctrl-C is honoured: a KeyboardInterrupt stops the run cleanly between chunks
-        and the Result returned is marked ``partial=True``, with averages over the part of the
-        measurement that was done. Calling :meth:`run` again continues from where it stopped.
+        and the Result returned is marked ``partial=True``. Its averages cover the blocks of the
+        measurement completed so far (``summary["measured_seconds"]`` says how long; with no
+        block completed the averages are NaN); its time series, profiles and snapshots hold
+        what was recorded up to the interruption. Calling :meth:`run` again continues from where it stopped.
         Calling it after the end returns the same results without running anything.
 
         Raises:
