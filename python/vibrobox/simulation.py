@@ -239,8 +239,9 @@ class Simulation:
         and the Result returned is marked ``partial=True``. Its averages cover the blocks of the
         measurement completed so far (``summary["measured_seconds"]`` says how long; with no
         block completed the averages are NaN); its time series, profiles and snapshots hold
-        what was recorded up to the interruption. Calling :meth:`run` again continues from where it stopped.
-        Calling it after the end returns the same results without running anything.
+        what was recorded up to the interruption. Calling :meth:`run` again continues from
+        where it stopped; calling it after the end returns the same results without running
+        anything.
 
         Raises:
             EngineError: the watchdog fired (too many events without time advancing) or an
