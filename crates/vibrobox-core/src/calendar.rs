@@ -4,10 +4,11 @@
 //! - Each particle owns one *leaf* holding the time of its own earliest predicted event; one
 //!   extra leaf holds the next global event (sample, snapshot). The calendar only answers
 //!   "which leaf has the smallest time?" and accepts new times for leaves.
-//! - `TournamentTree` is a complete binary winner tree over the leaves: every internal node keeps
-//!   (time, leaf) of the earlier of its two children. Changing a leaf walks up to the root,
-//!   stopping as soon as a node is unchanged: O(log N) worst case, and the nodes it touches are
-//!   contiguous near the leaves. Memory: two (time, leaf) pairs per leaf.
+//! - `TournamentTree` is a winner tree: leaf times in blocks of 16, and a complete binary tree
+//!   over the blocks in which every node keeps (time, leaf) of the earlier of its children.
+//!   Changing a leaf rescans its block and walks up, stopping as soon as a node is unchanged:
+//!   O(log N) worst case, with the tree small enough to live in L1/L2. Memory: about 10 bytes
+//!   per leaf.
 //! - Ties in time go to the lower leaf index, so the event order is fully deterministic.
 //! - Stale events are not removed here: a particle's leaf is simply overwritten when it is
 //!   re-predicted, and a pair event whose partner changed since is recognised by the partner's
@@ -38,56 +39,78 @@ pub trait Calendar {
     fn memory_bytes(&self) -> usize;
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Entry {
-    time: f64,
-    leaf: u32,
+/// A leaf's (time, leaf) packed into one integer whose order is the event order: for times
+/// ≥ 0 (and +∞) the IEEE-754 bit pattern orders like the number, and the leaf index in the low
+/// bits breaks ties. One integer comparison, no branches on ties.
+#[inline]
+fn key(time: f64, leaf: usize) -> u128 {
+    debug_assert!(time >= 0.0 && !time.is_sign_negative(), "event times are never negative: {time}");
+    ((time.to_bits() as u128) << 64) | leaf as u128
 }
 
-impl Entry {
-    #[inline]
-    fn before(self, o: Entry) -> bool {
-        self.time < o.time || (self.time == o.time && self.leaf < o.leaf)
-    }
+#[inline]
+fn unkey(k: u128) -> (f64, usize) {
+    (f64::from_bits((k >> 64) as u64), (k as u64) as usize)
 }
 
-/// Complete binary winner tree: O(log N) updates, O(1) queries.
+/// Leaves per block: a block's times fill two cache lines and are scanned linearly.
+const BLOCK: usize = 16;
+
+/// Winner tree over blocks of leaves: O(log N) updates, O(1) queries.
+///
+/// Leaf times sit in a flat array cut into blocks of 16; a binary winner tree holds the
+/// earliest (time, leaf) of each block. Setting a leaf rescans its block (contiguous memory)
+/// and walks the block tree up, stopping where nothing changes. The block tree is 16 times
+/// smaller than a tree over leaves, so it stays in the fastest cache.
 #[derive(Clone, Debug)]
 pub struct TournamentTree {
-    /// Number of leaves rounded up to a power of two.
+    /// Number of blocks rounded up to a power of two.
     width: usize,
-    /// nodes[1] is the root; leaf i sits at nodes[width + i].
-    nodes: Vec<Entry>,
+    /// Time held by each leaf (padded to whole blocks with +∞).
+    times: Vec<f64>,
+    /// nodes[1] is the root; block b sits at nodes[width + b].
+    nodes: Vec<u128>,
 }
 
 impl TournamentTree {
     /// A tree over `leaves` leaves, all at time +∞.
     pub fn new(leaves: usize) -> Self {
-        let width = leaves.max(2).next_power_of_two();
-        let mut nodes = vec![Entry { time: f64::INFINITY, leaf: u32::MAX }; 2 * width];
-        for i in 0..width {
-            nodes[width + i].leaf = i as u32;
+        let blocks = leaves.div_ceil(BLOCK).max(2);
+        let width = blocks.next_power_of_two();
+        let mut t = TournamentTree { width, times: vec![f64::INFINITY; width * BLOCK], nodes: vec![0u128; 2 * width] };
+        for b in 0..width {
+            t.nodes[width + b] = t.block_winner(b);
         }
-        let mut t = TournamentTree { width, nodes };
         for p in (1..width).rev() {
-            t.nodes[p] = t.winner(p);
+            t.nodes[p] = t.nodes[2 * p].min(t.nodes[2 * p + 1]);
         }
         t
     }
 
+    /// Earliest (time, leaf) of block b; the lowest leaf wins a tie.
     #[inline]
-    fn winner(&self, p: usize) -> Entry {
-        let (a, b) = (self.nodes[2 * p], self.nodes[2 * p + 1]);
-        if b.before(a) {
-            b
-        } else {
-            a
+    fn block_winner(&self, b: usize) -> u128 {
+        let base = b * BLOCK;
+        let block = &self.times[base..base + BLOCK];
+        // Four independent running minima (no long dependency chain), then the first leaf that
+        // holds the minimum: a tie goes to the lower leaf.
+        let mut m = [block[0], block[1], block[2], block[3]];
+        for q in block[4..].chunks_exact(4) {
+            for l in 0..4 {
+                m[l] = if q[l] < m[l] { q[l] } else { m[l] };
+            }
         }
+        let a = if m[1] < m[0] { m[1] } else { m[0] };
+        let b = if m[3] < m[2] { m[3] } else { m[2] };
+        let t = if b < a { b } else { a };
+        let k = block.iter().position(|&x| x == t).unwrap_or(0);
+        key(t, base + k)
     }
 
-    /// Checks that every internal node holds the earlier of its children.
+    /// Checks that every block and internal node holds the earliest of what is below it.
     fn winners_consistent(&self) -> bool {
-        (1..self.width).all(|p| self.nodes[p] == self.winner(p))
+        (0..self.width).all(|b| self.nodes[self.width + b] == self.block_winner(b))
+            && (1..self.width).all(|p| self.nodes[p] == self.nodes[2 * p].min(self.nodes[2 * p + 1]))
     }
 }
 
@@ -102,32 +125,37 @@ impl Calendar for TournamentTree {
 
     #[inline]
     fn set(&mut self, leaf: usize, time: f64) {
-        let mut p = self.width + leaf;
-        self.nodes[p].time = time;
-        p >>= 1;
-        while p >= 1 {
-            let w = self.winner(p);
+        debug_assert!(time >= 0.0 && !time.is_sign_negative(), "event times are never negative: {time}");
+        self.times[leaf] = time;
+        let b = leaf / BLOCK;
+        let mut p = self.width + b;
+        let w = self.block_winner(b);
+        if self.nodes[p] == w {
+            return;
+        }
+        self.nodes[p] = w;
+        while p > 1 {
+            let w = self.nodes[p].min(self.nodes[p ^ 1]);
+            p >>= 1;
             if self.nodes[p] == w {
                 break; // nothing above can change
             }
             self.nodes[p] = w;
-            p >>= 1;
         }
     }
 
     #[inline]
     fn earliest(&mut self) -> (f64, usize) {
-        let e = self.nodes[1];
-        (e.time, e.leaf as usize)
+        unkey(self.nodes[1])
     }
 
     #[inline]
     fn time_of(&self, leaf: usize) -> f64 {
-        self.nodes[self.width + leaf].time
+        self.times[leaf]
     }
 
     fn memory_bytes(&self) -> usize {
-        self.nodes.capacity() * std::mem::size_of::<Entry>()
+        self.times.capacity() * 8 + self.nodes.capacity() * std::mem::size_of::<u128>()
     }
 }
 

@@ -32,7 +32,12 @@ pub struct CellGrid {
     pub periodic_z: bool,
     width: f64,
     span_z: f64,
+    inv_w: f64,
+    inv_h: f64,
     head: Vec<u32>,
+    /// Column and row of each cell (a table lookup instead of a division on the hot path).
+    cell_ix: Vec<u32>,
+    cell_iz: Vec<u32>,
     next: Vec<u32>,
     prev: Vec<u32>,
     cell_of: Vec<u32>,
@@ -58,7 +63,11 @@ impl CellGrid {
             periodic_z,
             width,
             span_z,
+            inv_w: nx as f64 / width,
+            inv_h: nz as f64 / span_z,
             head: vec![NONE; nx * nz],
+            cell_ix: (0..nx * nz).map(|c| (c % nx) as u32).collect(),
+            cell_iz: (0..nx * nz).map(|c| (c / nx) as u32).collect(),
             next: vec![NONE; particles],
             prev: vec![NONE; particles],
             cell_of: vec![NONE; particles],
@@ -68,12 +77,16 @@ impl CellGrid {
     }
 
     /// The cell containing a point (x wrapped into the box, z clamped to the grid).
+    #[inline]
     pub fn locate(&self, x: f64, z: f64) -> usize {
-        let xw = x - self.width * (x / self.width).floor();
-        let ix = ((xw / self.cell_w) as usize).min(self.nx - 1);
-        let zr = z - self.z_min;
-        let zr = if self.periodic_z { zr - self.span_z * (zr / self.span_z).floor() } else { zr };
-        let iz = if zr <= 0.0 { 0 } else { ((zr / self.cell_h) as usize).min(self.nz - 1) };
+        let xw = if (0.0..self.width).contains(&x) { x } else { x - self.width * (x / self.width).floor() };
+        // Truncation of a non-negative number is floor, without a libm call.
+        let ix = ((xw * self.inv_w) as usize).min(self.nx - 1);
+        let mut zr = z - self.z_min;
+        if self.periodic_z && !(0.0..self.span_z).contains(&zr) {
+            zr -= self.span_z * (zr / self.span_z).floor();
+        }
+        let iz = if zr <= 0.0 { 0 } else { ((zr * self.inv_h) as usize).min(self.nz - 1) };
         iz * self.nx + ix
     }
 
@@ -116,13 +129,14 @@ impl CellGrid {
         }
     }
 
-    /// Re-bases disk `i` at position (x, z) (already wrapped): its cell from the position, no
-    /// pending wraps.
-    pub fn rebase(&mut self, i: usize, x: f64, z: f64) {
-        let c = self.locate(x, z);
-        self.move_to(i, c);
+    /// The periodic wraps (x, z) disk `i` made since its coordinates were last re-based, reset
+    /// to none: the caller takes them out of the coordinates.
+    #[inline]
+    pub fn take_images(&mut self, i: usize) -> (i32, i32) {
+        let k = (self.image_x[i], self.image_z[i]);
         self.image_x[i] = 0;
         self.image_z[i] = 0;
+        k
     }
 
     /// Faces of disk `i`'s cell in that disk's own (unwrapped) frame: (x_lo, x_hi, z_lo, z_hi).
@@ -130,7 +144,7 @@ impl CellGrid {
     #[inline]
     pub fn faces(&self, i: usize) -> (f64, f64, f64, f64) {
         let c = self.cell_of[i] as usize;
-        let (ix, iz) = (c % self.nx, c / self.nx);
+        let (ix, iz) = (self.cell_ix[c] as usize, self.cell_iz[c] as usize);
         let x0 = ix as f64 * self.cell_w + self.image_x[i] as f64 * self.width;
         let z0 = self.z_min + iz as f64 * self.cell_h + self.image_z[i] as f64 * self.span_z;
         let (mut zlo, mut zhi) = (z0, z0 + self.cell_h);
@@ -149,7 +163,7 @@ impl CellGrid {
     /// Moves disk `i` one cell along x (`dir` = ±1) or z (`dir` = ±2), wrapping where periodic.
     pub fn cross(&mut self, i: usize, dir: i8) {
         let c = self.cell_of[i] as usize;
-        let (mut ix, mut iz) = ((c % self.nx) as isize, (c / self.nx) as isize);
+        let (mut ix, mut iz) = (self.cell_ix[c] as isize, self.cell_iz[c] as isize);
         match dir {
             1 | -1 => {
                 ix += dir as isize;
@@ -175,15 +189,16 @@ impl CellGrid {
         self.move_to(i, iz as usize * self.nx + ix as usize);
     }
 
+    /// Periodic column index for ix ∈ [−1, nx] (no division: this is the hot path).
     #[inline]
     fn wrap_x(&self, ix: isize) -> usize {
-        ix.rem_euclid(self.nx as isize) as usize
+        wrap_one(ix, self.nx)
     }
 
     #[inline]
     fn row(&self, iz: isize) -> Option<usize> {
         if self.periodic_z {
-            Some(iz.rem_euclid(self.nz as isize) as usize)
+            Some(wrap_one(iz, self.nz))
         } else if iz >= 0 && (iz as usize) < self.nz {
             Some(iz as usize)
         } else {
@@ -191,21 +206,17 @@ impl CellGrid {
         }
     }
 
+    /// The disks in cell `c`.
     #[inline]
-    fn for_each_in(&self, c: usize, f: &mut impl FnMut(usize)) {
-        let mut k = self.head[c];
-        while k != NONE {
-            f(k as usize);
-            k = self.next[k as usize];
-        }
+    pub fn members(&self, c: usize) -> Members<'_> {
+        Members { next: &self.next, k: self.head[c] }
     }
 
-    /// Calls `f` for every disk in the 3 × 3 block of cells around cell `c` (including the
-    /// disk the caller asks about, which it must skip). Narrow periodic grids (fewer than three
-    /// cells across) visit each distinct cell once.
+    /// The 3 × 3 block of cells around cell `c` (each distinct cell once: narrow periodic grids
+    /// with fewer than three cells across have fewer), and how many there are.
     #[inline]
-    pub fn for_each_near(&self, c: usize, mut f: impl FnMut(usize)) {
-        let (ix, iz) = ((c % self.nx) as isize, (c / self.nx) as isize);
+    pub fn near_cells(&self, c: usize) -> ([u32; 9], usize) {
+        let (ix, iz) = (self.cell_ix[c] as isize, self.cell_iz[c] as isize);
         let (cols, ncols) = Self::offsets(ix, self.nx);
         let (rows, nrows) = if self.periodic_z {
             Self::offsets(iz, self.nz)
@@ -220,19 +231,22 @@ impl CellGrid {
             }
             (r, k)
         };
+        let mut out = [0u32; 9];
+        let mut k = 0;
         for &r in &rows[..nrows] {
             for &col in &cols[..ncols] {
-                self.for_each_in(r * self.nx + col, &mut f);
+                out[k] = (r * self.nx + col) as u32;
+                k += 1;
             }
         }
+        (out, k)
     }
 
     /// The distinct periodic indices i − 1, i, i + 1 modulo n.
     #[inline]
     fn offsets(i: isize, n: usize) -> ([usize; 3], usize) {
         if n >= 3 {
-            let n = n as isize;
-            ([(i - 1).rem_euclid(n) as usize, i as usize, (i + 1).rem_euclid(n) as usize], 3)
+            ([wrap_one(i - 1, n), i as usize, wrap_one(i + 1, n)], 3)
         } else if n == 2 {
             ([0, 1, 0], 2)
         } else {
@@ -240,33 +254,69 @@ impl CellGrid {
         }
     }
 
-    /// Calls `f` for every disk in the three cells that became adjacent when a disk entered
-    /// cell `c` by a crossing in direction `dir` (±1 along x, ±2 along z).
+    /// The cells that became adjacent when a disk entered cell `c` by a crossing in direction
+    /// `dir` (±1 along x, ±2 along z): the far column or row of its new 3 × 3 block.
     #[inline]
-    pub fn for_each_new_near(&self, c: usize, dir: i8, mut f: impl FnMut(usize)) {
-        let (ix, iz) = ((c % self.nx) as isize, (c / self.nx) as isize);
+    pub fn new_near_cells(&self, c: usize, dir: i8) -> ([u32; 3], usize) {
+        let (ix, iz) = (self.cell_ix[c] as isize, self.cell_iz[c] as isize);
+        let mut out = [0u32; 3];
+        let mut k = 0;
         match dir {
             1 | -1 => {
                 let col = self.wrap_x(ix + dir as isize);
                 for dz in -1..=1 {
                     if let Some(r) = self.row(iz + dz) {
-                        self.for_each_in(r * self.nx + col, &mut f);
+                        out[k] = (r * self.nx + col) as u32;
+                        k += 1;
                     }
                 }
             }
             _ => {
                 if let Some(r) = self.row(iz + (dir / 2) as isize) {
                     for dx in -1..=1 {
-                        self.for_each_in(r * self.nx + self.wrap_x(ix + dx), &mut f);
+                        out[k] = (r * self.nx + self.wrap_x(ix + dx)) as u32;
+                        k += 1;
                     }
                 }
             }
         }
+        (out, k)
     }
 
     /// Bytes of memory held.
     pub fn memory_bytes(&self) -> usize {
-        4 * (self.head.capacity() + self.next.capacity() + self.prev.capacity() + self.cell_of.capacity()
+        4 * (self.head.capacity() + self.cell_ix.capacity() + self.cell_iz.capacity() + self.next.capacity() + self.prev.capacity() + self.cell_of.capacity()
             + self.image_x.capacity() + self.image_z.capacity())
+    }
+}
+
+/// i mod n for i ∈ [−1, n], by comparison.
+#[inline(always)]
+fn wrap_one(i: isize, n: usize) -> usize {
+    if i < 0 {
+        n - 1
+    } else if i as usize >= n {
+        i as usize - n
+    } else {
+        i as usize
+    }
+}
+
+/// Iterator over the disks of one cell.
+pub struct Members<'a> {
+    next: &'a [u32],
+    k: u32,
+}
+
+impl Iterator for Members<'_> {
+    type Item = usize;
+    #[inline]
+    fn next(&mut self) -> Option<usize> {
+        if self.k == NONE {
+            return None;
+        }
+        let k = self.k as usize;
+        self.k = self.next[k];
+        Some(k)
     }
 }

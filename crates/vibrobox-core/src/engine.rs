@@ -336,7 +336,7 @@ impl<C: Calendar> Engine<C> {
             }
         }
         for i in 0..n {
-            e.predict_all(i);
+            e.predict_all(i, NO_PARTNER as usize);
         }
         e.schedule_global();
         Ok(e)
@@ -494,13 +494,14 @@ impl<C: Calendar> Engine<C> {
             }
             self.record(t, EventKind::PairCollision { i: i.min(j), j: i.max(j) });
         }
-        self.predict_all(i);
-        self.predict_all(j);
+        // The two just collided and are separating: neither is the other's next partner.
+        self.predict_all(i, j);
+        self.predict_all(j, i);
     }
 
     fn on_stale_pair(&mut self, i: usize) {
         self.counters.stale_events += 1;
-        self.predict_pair(i);
+        self.predict_pair(i, NO_PARTNER as usize);
         self.schedule(i);
     }
 
@@ -525,7 +526,7 @@ impl<C: Calendar> Engine<C> {
             }
             self.record(t, EventKind::LidCollision { i });
         }
-        self.predict_all(i);
+        self.predict_all(i, NO_PARTNER as usize);
     }
 
     fn on_piston_collision(&mut self, i: usize) {
@@ -555,7 +556,7 @@ impl<C: Calendar> Engine<C> {
             }
             self.record(t, EventKind::PistonCollision { i });
         }
-        self.predict_all(i);
+        self.predict_all(i, NO_PARTNER as usize);
     }
 
     fn on_piston_search(&mut self, i: usize) {
@@ -574,18 +575,22 @@ impl<C: Calendar> Engine<C> {
         // Keep the current candidate (even if stale: its stamp will tell), add the new cells.
         let (mut best_t, mut best_j) = (self.slots[i].pair_time, self.slots[i].partner);
         let mut improved = false;
+        let a = self.disks[i];
         let grid = self.grid.as_ref().expect("grid");
-        grid.for_each_new_near(c, dir, |j| {
-            if j != i {
-                if let Some(t) = self.pair_time(i, j) {
-                    if t < best_t || (t == best_t && (j as u32) < best_j) {
-                        best_t = t;
-                        best_j = j as u32;
-                        improved = true;
+        let (cells, nc) = grid.new_near_cells(c, dir);
+        for &cell in &cells[..nc] {
+            for j in grid.members(cell as usize) {
+                if j != i {
+                    if let Some(t) = self.pair_time_with(&a, j) {
+                        if t < best_t || (t == best_t && (j as u32) < best_j) {
+                            best_t = t;
+                            best_j = j as u32;
+                            improved = true;
+                        }
                     }
                 }
             }
-        });
+        }
         if improved {
             let s = &mut self.slots[i];
             s.pair_time = best_t.max(self.now);
@@ -657,35 +662,44 @@ impl<C: Calendar> Engine<C> {
 
     // ----- predictions ----------------------------------------------------------------------
 
-    /// Predicts everything for disk i after its trajectory changed.
-    fn predict_all(&mut self, i: usize) {
-        self.predict_pair(i);
+    /// Predicts everything for disk i after its trajectory changed (`skip`: a disk known not
+    /// to be its next partner).
+    fn predict_all(&mut self, i: usize, skip: usize) {
+        self.predict_pair(i, skip);
         let t = self.disks[i].t;
         self.predict_wall(i, t);
         self.predict_cell(i);
         self.schedule(i);
     }
 
-    /// Best pair candidate of disk i among its neighbours.
-    fn predict_pair(&mut self, i: usize) {
+    /// Best pair candidate of disk i among its neighbours, other than `skip`.
+    fn predict_pair(&mut self, i: usize, skip: usize) {
         let (mut best_t, mut best_j) = (f64::INFINITY, NO_PARTNER);
-        let mut consider = |j: usize, t: Option<f64>| {
-            if let Some(t) = t {
-                if t < best_t || (t == best_t && (j as u32) < best_j) {
-                    best_t = t;
-                    best_j = j as u32;
+        let a = self.disks[i];
+        match &self.grid {
+            Some(g) => {
+                let (cells, nc) = g.near_cells(g.cell_of(i));
+                for &c in &cells[..nc] {
+                    for j in g.members(c as usize) {
+                        if j != i && j != skip {
+                            if let Some(t) = self.pair_time_with(&a, j) {
+                                if t < best_t || (t == best_t && (j as u32) < best_j) {
+                                    best_t = t;
+                                    best_j = j as u32;
+                                }
+                            }
+                        }
+                    }
                 }
             }
-        };
-        match &self.grid {
-            Some(g) => g.for_each_near(g.cell_of(i), |j| {
-                if j != i {
-                    consider(j, self.pair_time(i, j));
-                }
-            }),
             None => {
-                for j in (0..self.n).filter(|&j| j != i) {
-                    consider(j, self.pair_time(i, j));
+                for j in (0..self.n).filter(|&j| j != i && j != skip) {
+                    if let Some(t) = self.pair_time_with(&a, j) {
+                        if t < best_t || (t == best_t && (j as u32) < best_j) {
+                            best_t = t;
+                            best_j = j as u32;
+                        }
+                    }
                 }
             }
         }
@@ -695,12 +709,13 @@ impl<C: Calendar> Engine<C> {
         s.partner_stamp = if best_j == NO_PARTNER { 0 } else { self.stamp[best_j as usize] };
     }
 
-    /// Contact time of disks i and j on their current trajectories, computed at the later of
-    /// their local times (so it does not depend on who asks, or when).
-    #[inline]
-    fn pair_time(&self, i: usize, j: usize) -> Option<f64> {
-        let (a, b) = (&self.disks[i], &self.disks[j]);
-        let tr = a.t.max(b.t);
+    /// Contact time of disk `a` (a copy of a stored state) with disk j on their current
+    /// trajectories, computed at the later of their local times, so that it does not depend on
+    /// who asks, or when: the pair (i, j) gives the same bits as (j, i).
+    #[inline(always)]
+    fn pair_time_with(&self, a: &Disk, j: usize) -> Option<f64> {
+        let b = &self.disks[j];
+        let tr = if b.t > a.t { b.t } else { a.t };
         let (pa, va) = a.at(tr, self.gravity);
         let (pb, vb) = b.at(tr, self.gravity);
         toi_disk_disk(self.min_image(pa - pb), va - vb, self.sigma).map(|tau| tr + tau)
@@ -777,21 +792,31 @@ impl<C: Calendar> Engine<C> {
 
     // ----- state ------------------------------------------------------------------------------
 
-    /// Brings disk i's stored state to time t (its local clock catches up), wraps it into the
-    /// box and puts it in the cell its position says.
+    /// Brings disk i's stored state to time t (its local clock catches up) and wraps it into
+    /// the box.
     fn rebase(&mut self, i: usize, t: f64) {
         let d = &mut self.disks[i];
         let (mut p, v) = d.at(t, self.gravity);
-        p.x = wrap(p.x, self.width);
-        if let Some(h) = self.period_z {
-            p.z = wrap(p.z, h);
+        match self.grid.as_mut() {
+            // The cell is kept right by the crossing events; only the periodic wraps they
+            // counted are taken out of the coordinates (x − k L is exact here: Sterbenz).
+            Some(g) => {
+                let (kx, kz) = g.take_images(i);
+                p.x -= kx as f64 * self.width;
+                if let Some(h) = self.period_z {
+                    p.z -= kz as f64 * h;
+                }
+            }
+            None => {
+                p.x = wrap(p.x, self.width);
+                if let Some(h) = self.period_z {
+                    p.z = wrap(p.z, h);
+                }
+            }
         }
         d.pos = p;
         d.vel = v;
         d.t = t;
-        if let Some(g) = self.grid.as_mut() {
-            g.rebase(i, p.x, p.z);
-        }
     }
 
     #[inline]
@@ -966,14 +991,15 @@ impl<C: Calendar> Engine<C> {
         let min2 = (self.sigma * (1.0 - 1e-9)).powi(2);
         for i in 0..self.n {
             let mut bad = None;
-            g.for_each_near(g.cell_of(i), |j| {
+            let (cells, nc) = g.near_cells(g.cell_of(i));
+            for j in cells[..nc].iter().flat_map(|&c| g.members(c as usize)) {
                 if j > i && bad.is_none() {
                     let d = self.min_image(Vec2::new(f.x[i] - f.x[j], f.z[i] - f.z[j]));
                     if d.norm2() < min2 {
                         bad = Some((j, self.sigma - d.norm()));
                     }
                 }
-            });
+            }
             if let Some((j, o)) = bad {
                 return fail(format!("disks {i} and {j} overlap by {o:.3e} m ({:.3e} d)", o / self.sigma));
             }

@@ -29,12 +29,15 @@ const RANDOM_INSERTION_LIMIT: f64 = 0.3;
 pub fn place_disks(n: usize, diameter: f64, region: Region, rng: &mut Xoshiro256PlusPlus) -> Result<Vec<Vec2>> {
     let area = region.width * (region.z_hi - region.z_lo + if region.periodic_z { 0.0 } else { diameter });
     let phi = n as f64 * std::f64::consts::PI * 0.25 * diameter * diameter / area;
-    if phi <= RANDOM_INSERTION_LIMIT {
-        if let Some(p) = random_insertion(n, diameter, region, rng) {
-            return Ok(p);
-        }
-    }
-    lattice(n, diameter, region, rng)
+    let mut p = match (phi <= RANDOM_INSERTION_LIMIT).then(|| random_insertion(n, diameter, region, rng)).flatten() {
+        Some(p) => p,
+        None => lattice(n, diameter, region, rng)?,
+    };
+    // Number the disks row by row: neighbours in space are then neighbours in memory, which
+    // keeps the pair predictions in cache.
+    let row = |q: &Vec2| ((q.z - region.z_lo) / diameter).floor() as i64;
+    p.sort_by(|a, b| row(a).cmp(&row(b)).then(a.x.total_cmp(&b.x)));
+    Ok(p)
 }
 
 fn random_insertion(n: usize, d: f64, reg: Region, rng: &mut Xoshiro256PlusPlus) -> Option<Vec<Vec2>> {

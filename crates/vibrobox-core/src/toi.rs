@@ -66,13 +66,23 @@ pub fn first_contact(c0: f64, c1: f64, c2: f64) -> Option<f64> {
 
 /// Time until two disks whose centres are `dr` apart (i − j) with relative velocity `dv`
 /// first touch at distance `sigma` [m]. Gravity cancels in the relative motion.
-#[inline]
+#[inline(always)]
 pub fn toi_disk_disk(dr: Vec2, dv: Vec2, sigma: f64) -> Option<f64> {
     let b = dr.dot(dv);
     if b >= 0.0 {
         return None; // separating or sliding past: the fast common case
     }
-    first_contact(dr.norm2() - sigma * sigma, 2.0 * b, dv.norm2())
+    // first_contact(c0, 2b, |dv|²) written out for this case (c1 < 0, c2 ≥ 0); the factors
+    // of 2 are exact, so the bits are the same.
+    let c0 = dr.norm2() - sigma * sigma;
+    if c0 <= 0.0 {
+        return Some(0.0); // touching or overlapping by rounding, and closing: now
+    }
+    let disc = b * b - dv.norm2() * c0;
+    if disc < 0.0 {
+        return None;
+    }
+    Some(c0 / (-b + disc.sqrt()))
 }
 
 /// Time until a disk at height `z` with vertical velocity `vz` under `gravity` (along −z)
