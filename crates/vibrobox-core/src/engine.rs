@@ -195,6 +195,7 @@ impl Counters {
 
 /// The simulation engine, generic over its calendar (the tree by default; the heap twin for
 /// differential tests).
+#[derive(Clone)]
 pub struct Engine<C: Calendar = TournamentTree> {
     cfg: EngineConfig,
     n: usize,
