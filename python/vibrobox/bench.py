@@ -59,8 +59,10 @@ def paper_bed(quick: bool = False) -> Config:
         "seed": 1,
         "system": {"layers": 4.0},
         "piston": {"frequency": 20.0},
+        # One sample per period: the time series then stays small, so bytes_per_particle
+        # measures the engine's own state.
         "run": {"warmup_periods": 2.0 if quick else 20.0, "measure_periods": 200.0,
-                "blocks": 2},
+                "samples_per_period": 1, "blocks": 2},
     })
 
 
