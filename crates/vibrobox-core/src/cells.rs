@@ -316,7 +316,9 @@ impl Iterator for Members<'_> {
             return None;
         }
         let k = self.k as usize;
-        self.k = self.next[k];
+        debug_assert!(k < self.next.len());
+        // SAFETY: every index in the lists is a disk index, < next.len() by construction.
+        self.k = unsafe { *self.next.get_unchecked(k) };
         Some(k)
     }
 }

@@ -64,7 +64,7 @@ pub struct Disk {
 
 impl Disk {
     /// Position and velocity at time `t` on the free-flight parabola.
-    #[inline]
+    #[inline(always)]
     pub fn at(&self, t: f64, gravity: f64) -> (Vec2, Vec2) {
         let s = t - self.t;
         (
@@ -715,7 +715,9 @@ impl<C: Calendar> Engine<C> {
     /// who asks, or when: the pair (i, j) gives the same bits as (j, i).
     #[inline(always)]
     fn pair_time_with(&self, a: &Disk, j: usize) -> Option<f64> {
-        let b = &self.disks[j];
+        debug_assert!(j < self.disks.len());
+        // SAFETY: j comes from the cell grid or the range 0..n, both within the disks.
+        let b = unsafe { self.disks.get_unchecked(j) };
         let tr = if b.t > a.t { b.t } else { a.t };
         let (pa, va) = a.at(tr, self.gravity);
         let (pb, vb) = b.at(tr, self.gravity);

@@ -44,19 +44,35 @@ pub struct BlockSums {
 }
 
 impl BlockSums {
+    fn fields_mut(&mut self) -> [&mut f64; 12] {
+        [
+            &mut self.lid_collisions,
+            &mut self.lid_momentum,
+            &mut self.piston_collisions,
+            &mut self.piston_momentum,
+            &mut self.piston_work,
+            &mut self.dissipated,
+            &mut self.pair_collisions,
+            &mut self.tc_elastic,
+            &mut self.virial,
+            &mut self.samples,
+            &mut self.kinetic,
+            &mut self.rotational,
+        ]
+    }
+
+    fn subtract(&mut self, o: &BlockSums) {
+        let mut o = *o;
+        for (a, b) in self.fields_mut().into_iter().zip(o.fields_mut()) {
+            *a -= *b;
+        }
+    }
+
     fn add(&mut self, o: &BlockSums) {
-        self.lid_collisions += o.lid_collisions;
-        self.lid_momentum += o.lid_momentum;
-        self.piston_collisions += o.piston_collisions;
-        self.piston_momentum += o.piston_momentum;
-        self.piston_work += o.piston_work;
-        self.dissipated += o.dissipated;
-        self.pair_collisions += o.pair_collisions;
-        self.tc_elastic += o.tc_elastic;
-        self.virial += o.virial;
-        self.samples += o.samples;
-        self.kinetic += o.kinetic;
-        self.rotational += o.rotational;
+        let mut o = *o;
+        for (a, b) in self.fields_mut().into_iter().zip(o.fields_mut()) {
+            *a += *b;
+        }
     }
 }
 
@@ -253,41 +269,33 @@ impl Measurement {
         (done, done as f64 * dt)
     }
 
-    /// Time-averaged observables with jackknife standard errors over the completed blocks.
-    /// `derived` maps a window (sums and duration) to named values.
+    /// Time-averaged observables with standard errors. The values use everything measured up
+    /// to `now` (a run stopped early still averages over the time it measured); the errors are
+    /// the jackknife over the completed blocks (NaN until two are complete). `derived` maps a
+    /// window (sums and duration) to named values.
     pub fn estimate(&self, now: f64, derived: impl Fn(Window) -> Vec<(&'static str, f64)>) -> BTreeMap<String, f64> {
-        let (done, seconds) = self.covered(now);
-        let mut out = BTreeMap::new();
-        let blocks = &self.blocks[..done];
-        let mut total = BlockSums::default();
-        for b in blocks {
-            total.add(b);
+        let measured = (now.min(self.end) - self.start).max(0.0);
+        let (done, done_seconds) = self.covered(now);
+        let mut all = BlockSums::default();
+        for b in &self.blocks {
+            all.add(b);
         }
-        let full = derived(Window { sums: &total, seconds });
+        let full = derived(Window { sums: &all, seconds: measured });
+        let blocks = &self.blocks[..done];
+        let mut complete = BlockSums::default();
+        for b in blocks {
+            complete.add(b);
+        }
         let nb = blocks.len();
-        let dt = if nb > 0 { seconds / nb as f64 } else { 0.0 };
-        let mut err = vec![0.0; full.len()];
+        let mut err = vec![f64::NAN; full.len()];
         if nb >= 2 {
+            let dt = done_seconds / nb as f64;
             let leave: Vec<Vec<f64>> = blocks
                 .iter()
                 .map(|b| {
-                    let mut s = total;
-                    let neg = BlockSums {
-                        lid_collisions: -b.lid_collisions,
-                        lid_momentum: -b.lid_momentum,
-                        piston_collisions: -b.piston_collisions,
-                        piston_momentum: -b.piston_momentum,
-                        piston_work: -b.piston_work,
-                        dissipated: -b.dissipated,
-                        pair_collisions: -b.pair_collisions,
-                        tc_elastic: -b.tc_elastic,
-                        virial: -b.virial,
-                        samples: -b.samples,
-                        kinetic: -b.kinetic,
-                        rotational: -b.rotational,
-                    };
-                    s.add(&neg);
-                    derived(Window { sums: &s, seconds: seconds - dt }).into_iter().map(|(_, v)| v).collect()
+                    let mut s = complete;
+                    s.subtract(b);
+                    derived(Window { sums: &s, seconds: done_seconds - dt }).into_iter().map(|(_, v)| v).collect()
                 })
                 .collect();
             for (k, e) in err.iter_mut().enumerate() {
@@ -295,14 +303,13 @@ impl Measurement {
                 let ss = leave.iter().map(|v| (v[k] - mean).powi(2)).sum::<f64>();
                 *e = ((nb as f64 - 1.0) / nb as f64 * ss).sqrt();
             }
-        } else {
-            err.iter_mut().for_each(|e| *e = f64::NAN);
         }
+        let mut out = BTreeMap::new();
         for ((name, v), e) in full.into_iter().zip(err) {
             out.insert(name.to_string(), v);
             out.insert(format!("{name}_err"), e);
         }
-        out.insert("measured_seconds".into(), seconds);
+        out.insert("measured_seconds".into(), measured);
         out
     }
 
