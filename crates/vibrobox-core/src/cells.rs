@@ -16,7 +16,7 @@
 const NONE: u32 = u32::MAX;
 
 /// A uniform grid of cells with linked lists of disks.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct CellGrid {
     /// Number of cells in x.
     pub nx: usize,

@@ -20,7 +20,7 @@ pub struct Impact {
 }
 
 /// Rotational parameters of rough disks: tangential restitution β and inertia factor q.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Roughness {
     /// Tangential restitution r_t ∈ [−1, 1]; −1 is smooth.
     pub beta: f64,

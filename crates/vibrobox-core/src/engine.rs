@@ -39,6 +39,7 @@ use crate::restitution::Restitution;
 use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact};
 use crate::vec2::Vec2;
 use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::collections::BTreeMap;
 
@@ -49,7 +50,7 @@ const UNIFORM_DISK_Q: f64 = 0.5;
 const NO_PARTNER: u32 = u32::MAX;
 
 /// One disk's stored state, valid at its local time `t`.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[repr(C)]
 pub struct Disk {
     /// Centre position at time `t` [m].
@@ -75,7 +76,7 @@ impl Disk {
 }
 
 /// Which wall a disk will meet next.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 enum Wall {
     None,
     Lid,
@@ -85,7 +86,7 @@ enum Wall {
 
 /// A disk's predicted events: its best pair candidate, its next wall event and its next cell
 /// crossing. Its calendar leaf holds the earliest of the three.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 struct Slot {
     pair_time: f64,
     partner: u32,
@@ -114,7 +115,7 @@ impl Slot {
 }
 
 /// What the bottom of the box is.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 enum Bottom {
     Piston(Piston),
     /// A fixed floor; the disk centre touches it at this height.
@@ -123,7 +124,7 @@ enum Bottom {
 }
 
 /// The kinds of event, as the loop dispatches them.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum EventKind {
     /// Disks i and j collide.
     PairCollision {
@@ -164,7 +165,7 @@ pub enum EventKind {
 }
 
 /// Event counts since t = 0.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Counters {
     /// Events processed, of every kind.
     pub events: u64,
@@ -195,8 +196,9 @@ impl Counters {
 
 /// The simulation engine, generic over its calendar (the tree by default; the heap twin for
 /// differential tests).
-#[derive(Clone)]
+#[derive(Clone, Serialize, Deserialize)]
 pub struct Engine<C: Calendar = TournamentTree> {
+    #[serde(with = "config_as_json")]
     cfg: EngineConfig,
     n: usize,
     radius: f64,
@@ -210,8 +212,13 @@ pub struct Engine<C: Calendar = TournamentTree> {
     /// Height at which a disk centre touches the lid.
     lid_contact: Option<f64>,
     bottom: Bottom,
+    // The laws are copies of the config's, restored from it after a checkpoint (their tagged
+    // form needs a self-describing format, which the checkpoint's payload is not).
+    #[serde(skip, default = "placeholder_law")]
     pair_law: Restitution,
+    #[serde(skip, default = "placeholder_law")]
     piston_law: Restitution,
+    #[serde(skip, default = "placeholder_law")]
     lid_law: Restitution,
     pair_rough: Roughness,
     piston_rough: Roughness,
@@ -222,6 +229,9 @@ pub struct Engine<C: Calendar = TournamentTree> {
     last_collision: Vec<f64>,
     slots: Vec<Slot>,
     grid: Option<CellGrid>,
+    /// Not stored in checkpoints: rebuilt exactly from the slots (its order depends only on
+    /// the leaf times).
+    #[serde(skip, default = "empty_calendar::<C>")]
     calendar: C,
     now: f64,
     counters: Counters,
@@ -341,6 +351,20 @@ impl<C: Calendar> Engine<C> {
         }
         e.schedule_global();
         Ok(e)
+    }
+
+    /// Restores what a checkpoint does not carry: the laws (from the config) and the calendar,
+    /// rebuilt from the slots and the global schedule. The calendar's order depends only on the
+    /// leaf times, so this restores it exactly.
+    pub(crate) fn rebuild_calendar(&mut self) {
+        self.pair_law = self.cfg.pair_law;
+        self.piston_law = self.cfg.piston_law;
+        self.lid_law = self.cfg.lid_law;
+        self.calendar = C::with_leaves(self.n + 1);
+        for i in 0..self.n {
+            self.schedule(i);
+        }
+        self.schedule_global();
     }
 
     /// Records every physical event (collisions) from now on, for differential tests.
@@ -1020,6 +1044,29 @@ impl<C: Calendar> Engine<C> {
         }
         Ok(())
     }
+}
+
+fn placeholder_law() -> Restitution {
+    Restitution::Constant { restitution: 1.0 }
+}
+
+/// The config travels inside a checkpoint as its JSON text (exact float round trip).
+mod config_as_json {
+    use crate::config::EngineConfig;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(c: &EngineConfig, s: S) -> Result<S::Ok, S::Error> {
+        serde_json::to_string(c).map_err(serde::ser::Error::custom)?.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<EngineConfig, D::Error> {
+        let text = String::deserialize(d)?;
+        serde_json::from_str(&text).map_err(serde::de::Error::custom)
+    }
+}
+
+fn empty_calendar<C: Calendar>() -> C {
+    C::with_leaves(0)
 }
 
 /// Wraps x into [0, l).

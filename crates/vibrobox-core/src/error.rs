@@ -29,6 +29,9 @@ pub enum Error {
         /// The window of simulated time [s].
         window: f64,
     },
+    /// A checkpoint cannot be used: not a checkpoint, another format or version, or damaged.
+    #[error("checkpoint refused: {0}")]
+    Checkpoint(String),
     /// An invariant of the engine was violated (overlap, a disk outside the box, calendar).
     #[error("invariant violated at t = {time} s: {what}")]
     Invariant {

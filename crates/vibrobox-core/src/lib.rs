@@ -6,11 +6,13 @@
 //! - [`vec2`], [`restitution`], [`collision`], [`piston`], [`toi`]: pure physics and geometry;
 //! - [`calendar`], [`cells`]: the event calendar and the cell grid, each with a slow twin;
 //! - [`init`], [`observe`]: initial state and the time-averaged observables;
-//! - [`engine`]: the event loop that joins them; [`config`], [`error`]: its input and failures.
+//! - [`engine`]: the event loop that joins them; [`checkpoint`]: its exact save and restore;
+//!   [`config`], [`error`]: its input and failures.
 #![warn(missing_docs)]
 
 pub mod calendar;
 pub mod cells;
+pub mod checkpoint;
 pub mod collision;
 pub mod config;
 pub mod engine;

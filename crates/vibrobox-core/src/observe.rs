@@ -11,11 +11,11 @@
 //!   over blocks (leave one block out), which handles ratios such as ΔI = impulse/collisions.
 
 use crate::vec2::Vec2;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// Sums over one block of the measurement window.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BlockSums {
     /// Lid (top wall) collisions.
     pub lid_collisions: f64,
@@ -86,7 +86,7 @@ pub struct Window<'a> {
 }
 
 /// Time series of whole-system quantities at every sample (warm-up included).
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct TimeSeries {
     /// Sample time [s].
     pub time: Vec<f64>,
@@ -111,7 +111,7 @@ pub struct TimeSeries {
 }
 
 /// One recorded state of every disk.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Frame {
     /// Time [s].
     pub time: f64,
@@ -147,7 +147,7 @@ pub struct Profiles {
 }
 
 /// The measurement: block sums, profiles and time series.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Measurement {
     /// Start of the window t_w [s].
     pub start: f64,

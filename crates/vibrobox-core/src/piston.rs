@@ -12,7 +12,7 @@
 //!   too: `toi_disk_piston` solves segment by segment.
 
 /// A piston moving on the two-parabola waveform; amplitude 0 gives a static floor at z = 0.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Piston {
     /// Peak-to-peak amplitude A [m].
     pub amplitude: f64,
