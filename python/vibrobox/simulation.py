@@ -9,7 +9,10 @@ reports work, and turns what it recorded into numpy arrays and pandas DataFrames
 from __future__ import annotations
 
 import contextlib
+import json
+import os
 import re
+import tempfile
 import time as _time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -35,6 +38,9 @@ _CHUNK_WALL_SECONDS = 0.2
 _FIRST_CHUNK_EVENTS = 20_000
 _MIN_CHUNK_EVENTS = 1_000
 _MAX_CHUNK_EVENTS = 50_000_000
+
+_CHECKPOINT_MAGIC = b"vibrobox checkpoint\n"
+_CHECKPOINT_FORMAT = 1
 
 
 def _load_core() -> ModuleType:
@@ -196,6 +202,74 @@ class Simulation:
         with _engine_errors(self._core):
             self._engine.check()
 
+    # ----- checkpoints -------------------------------------------------------------------
+
+    def save_checkpoint(self, path: str | Path) -> Path:
+        """Write the whole state to ``path`` so that :meth:`from_checkpoint` continues exactly.
+
+        The file holds a short text header (format, vibrobox version, the resolved config) and
+        the engine's own versioned state. It is written to a temporary name in the same
+        directory, flushed to disk and then renamed, so ``path`` is always either the previous
+        checkpoint or the new one, never a half-written file.
+        """
+        path = Path(path)
+        with _engine_errors(self._core):
+            state = bytes(self._engine.save_checkpoint())
+        header = json.dumps({
+            "format": _CHECKPOINT_FORMAT,
+            "vibrobox_version": __version__,
+            "wall_seconds": self._wall_seconds,
+            "config": self.config.to_toml(),
+        }).encode("utf-8")
+        blob = _CHECKPOINT_MAGIC + len(header).to_bytes(8, "little") + header + state
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(blob)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path) -> Simulation:
+        """A simulation continuing exactly where :meth:`save_checkpoint` left it: running it
+        to the end gives results bit-identical to a run that never stopped.
+
+        Raises:
+            EngineError: the file is not a vibrobox checkpoint, or was written by another
+                version or format (it is refused, never misread).
+        """
+        blob = Path(path).read_bytes()
+        if not blob.startswith(_CHECKPOINT_MAGIC):
+            raise EngineError(f"'{path}' is not a vibrobox checkpoint")
+        at = len(_CHECKPOINT_MAGIC)
+        size = int.from_bytes(blob[at:at + 8], "little")
+        try:
+            header = json.loads(blob[at + 8:at + 8 + size].decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise EngineError(f"'{path}': damaged checkpoint header") from exc
+        if header.get("format") != _CHECKPOINT_FORMAT:
+            raise EngineError(f"'{path}': checkpoint format {header.get('format')!r}, this "
+                              f"vibrobox reads format {_CHECKPOINT_FORMAT} only")
+        if header.get("vibrobox_version") != __version__:
+            raise EngineError(f"'{path}' was written by vibrobox {header.get('vibrobox_version')}"
+                              f", this is {__version__}; continue it with the version that "
+                              f"wrote it")
+        sim = cls.__new__(cls)
+        sim.config = Config.from_toml_str(header["config"], source=str(path))
+        sim._core = _load_core()
+        with _engine_errors(sim._core):
+            sim._engine = sim._core.Engine.load_checkpoint(blob[at + 8 + size:])
+        sim._wall_seconds = float(header.get("wall_seconds", 0.0))
+        sim._chunk_events = _FIRST_CHUNK_EVENTS
+        return sim
+
     # ----- running -----------------------------------------------------------------------
 
     def advance(self, until: float, max_events: int | None = None) -> bool:
@@ -236,9 +310,9 @@ class Simulation:
         The engine is driven in chunks of events, each about 0.2 s of wall time, with the GIL
         released. Between chunks ``progress(time, end_time, events_per_second)`` is called (if
         given) and Ctrl-C is honoured: a KeyboardInterrupt stops the run cleanly between chunks
-        and the Result returned is marked ``partial=True``. Its averages cover the blocks of the
-        measurement completed so far (``summary["measured_seconds"]`` says how long; with no
-        block completed the averages are NaN); its time series, profiles and snapshots hold
+        and the Result returned is marked ``partial=True``. Its averages cover the measurement
+        so far (``summary["measured_seconds"]`` says how long), their errors the blocks
+        completed so far (NaN until two are); its time series, profiles and snapshots hold
         what was recorded up to the interruption. Calling :meth:`run` again continues from
         where it stopped; calling it after the end returns the same results without running
         anything.

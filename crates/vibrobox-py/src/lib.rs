@@ -6,7 +6,7 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyBytes, PyDict, PyList};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use vibrobox_core::{EngineConfig, Error, Frame};
 
@@ -190,6 +190,27 @@ impl Engine {
     /// Bytes of memory held by the engine.
     fn memory_bytes(&self) -> usize {
         self.inner.memory_bytes()
+    }
+
+    /// The whole engine state as checkpoint bytes (versioned; see `load_checkpoint`).
+    fn save_checkpoint<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let Engine { inner, poisoned } = self;
+        let bytes = guarded(poisoned, || inner.save_checkpoint())?;
+        Ok(PyBytes::new(py, &bytes))
+    }
+
+    /// An engine continuing exactly from checkpoint bytes; a checkpoint of another format or
+    /// version is refused with an EngineError saying so.
+    #[staticmethod]
+    fn load_checkpoint(data: &[u8]) -> PyResult<Self> {
+        let mut poisoned = false;
+        let inner = guarded(&mut poisoned, || vibrobox_core::Engine::load_checkpoint(data))?;
+        Ok(Engine { inner, poisoned })
+    }
+
+    /// The resolved engine config, as JSON.
+    fn config_json(&self) -> String {
+        serde_json::to_string(self.inner.config()).expect("the config serialises")
     }
 }
 
