@@ -8,6 +8,8 @@ The engine is written in Rust (``vibrobox._core``); this package is the user's s
     result = vb.Simulation(cfg).run()
     print(result.summary["lid_pressure"], result.summary["lid_pressure_err"])
 
+A sweep (many configs, run on dask.distributed) is read back with ``vb.load_sweep(DIR)``.
+
 Configuration errors raise :class:`ConfigError`, engine failures :class:`EngineError`, whichever
 side detects them.
 """
@@ -23,7 +25,10 @@ __all__ = [
     "OutputExistsError",
     "Result",
     "Simulation",
+    "SweepSpec",
     "__version__",
+    "load_sweep",
+    "run_sweep",
 ]
 
 
@@ -34,4 +39,8 @@ def __getattr__(name: str):
         from vibrobox import simulation
 
         return getattr(simulation, name)
+    if name in ("SweepSpec", "load_sweep", "run_sweep"):
+        from vibrobox import sweep
+
+        return getattr(sweep, name)
     raise AttributeError(f"module 'vibrobox' has no attribute {name!r}")
