@@ -2,8 +2,9 @@
 //!
 //! How it works:
 //! - The box is cut into nx × nz cells whose sides are at least one diameter (times 1 + 1e-6,
-//!   so rounding at a cell face cannot hide a contact two cells away). A disk can only touch
-//!   disks in its own cell and the eight around it.
+//!   so rounding at a cell face cannot hide a contact two cells away), larger when the box is
+//!   so big for its disks that one-diameter cells would be mostly empty (at most 8 cells per
+//!   disk). A disk can only touch disks in its own cell and the eight around it.
 //! - Each cell keeps a doubly linked list of its disks (insert, remove: O(1), no allocation).
 //! - A disk leaving its cell is an event (a *cell crossing*, predicted by `toi_disk_cell_*`);
 //!   on it, the disk moves to the next cell and is predicted only against the row or column of
@@ -51,7 +52,13 @@ impl CellGrid {
     /// A grid over [0, width) × [z_min, z_min + span_z) with cells of side ≥ `min_side`, for
     /// `particles` disks (none inserted yet).
     pub fn new(width: f64, z_min: f64, span_z: f64, min_side: f64, periodic_z: bool, particles: usize) -> Self {
-        let side = min_side * (1.0 + 1e-6);
+        let mut side = min_side * (1.0 + 1e-6);
+        // A tall or wide box with few disks would need a huge grid of empty cells: cells larger
+        // than a diameter are still correct, so cap the count at a few per disk.
+        let max_cells = (8 * particles).max(1 << 16) as f64;
+        if (width / side) * (span_z / side) > max_cells {
+            side = (width * span_z / max_cells).sqrt();
+        }
         let nx = ((width / side).floor() as usize).max(1);
         let nz = ((span_z / side).floor() as usize).max(1);
         CellGrid {

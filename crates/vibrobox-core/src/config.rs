@@ -123,6 +123,14 @@ fn default_watchdog_seconds() -> f64 {
     1e-9
 }
 
+/// MemAvailable from /proc/meminfo (Linux); None where it cannot be read.
+fn available_memory_bytes() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
 fn positive(key: &str, v: f64, unit: &str) -> Result<()> {
     if v > 0.0 && v.is_finite() {
         Ok(())
@@ -222,6 +230,14 @@ impl EngineConfig {
         }
     }
 
+    /// Rough upper bounds of the memory a run will hold [bytes]: (disks and their bookkeeping,
+    /// the time series, the snapshots).
+    pub fn memory_estimate(&self) -> (f64, f64, f64) {
+        let n = self.particles as f64;
+        let samples = (self.warmup_seconds + self.measure_seconds) / self.sample_interval + 1.0;
+        (400.0 * n + 1e6, 81.0 * samples, 40.0 * n * self.snapshot_times.len() as f64)
+    }
+
     /// True when the bottom of the box is a moving piston.
     pub fn has_piston(&self) -> bool {
         self.boundary == BoundaryZ::PistonLid && self.amplitude > 0.0
@@ -304,6 +320,26 @@ impl EngineConfig {
         if let Some(t) = self.snapshot_times.iter().find(|t| !t.is_finite() || **t < 0.0) {
             return Err(Error::config("output.snapshots", t, "snapshot times must be finite and >= 0 s"));
         }
+        // Refuse, before anything is allocated, what this machine's memory cannot hold.
+        if let Some(available) = available_memory_bytes() {
+            let (disks, samples, frames) = self.memory_estimate();
+            let total = disks + samples + frames;
+            if total > available {
+                let gb = |b: f64| format!("{:.1} GB", b / 1e9);
+                let (key, value) = if disks >= samples && disks >= frames {
+                    ("system.particles", self.particles.to_string())
+                } else if samples >= frames {
+                    ("run.sample_interval", self.sample_interval.to_string())
+                } else {
+                    ("output.snapshots", self.snapshot_times.len().to_string())
+                };
+                return Err(Error::config(
+                    key,
+                    value,
+                    &format!("the run needs about {} of memory, more than the {} available here", gb(total), gb(available)),
+                ));
+            }
+        }
         // Do the disks fit? Area fraction in the region they may occupy at t = 0.
         let span = self.height + if self.boundary == BoundaryZ::PistonLid { self.amplitude } else { 0.0 };
         let phi = self.particles as f64 * std::f64::consts::PI * 0.25 * self.diameter * self.diameter
@@ -334,6 +370,18 @@ mod tests {
         let c = EngineConfig::paper_bed(3.0);
         let back = EngineConfig::from_json(&serde_json::to_string(&c).unwrap()).unwrap();
         assert_eq!(c, back);
+    }
+
+    #[test]
+    fn a_run_larger_than_memory_is_refused_before_allocating() {
+        let mut c = EngineConfig::elastic_periodic(1000, 0.5);
+        c.particles = 150_000_000; // 60 GB of disks, in a box where they fit
+        c.width = 1000.0;
+        c.height = 1000.0;
+        if available_memory_bytes().is_some_and(|m| m < 50e9) {
+            let e = c.validate().unwrap_err().to_string();
+            assert!(e.starts_with("system.particles = 150000000: the run needs about"), "{e}");
+        }
     }
 
     #[test]
