@@ -1,13 +1,17 @@
 """The ``vibrobox`` command line.
 
 ``vibrobox run [CONFIG.toml] --out DIR [--set section.key=value ...]`` runs one simulation and
-writes its results into DIR; ``vibrobox bench`` times the engine. Exit codes: 0 success, 1 engine
-failure, 2 invalid config or command line (or an output directory that would be overwritten),
-130 interrupted by Ctrl-C (partial results are still written).
+writes its results into DIR; ``vibrobox sweep SWEEP.toml --out DIR`` runs a parameter sweep on
+dask.distributed; ``vibrobox reproduce TARGET --out DIR`` reproduces a figure or study of
+McNamara & Falcon (2005); ``vibrobox bench`` times the engine. Exit codes: 0 success, 1 engine
+failure (for a sweep: some point failed), 2 invalid config or command line (or an output
+directory that would be overwritten), 130 interrupted by Ctrl-C (partial results are still
+written).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import traceback
@@ -277,6 +281,184 @@ def bench(
                       f"{r['simulated_seconds_per_wall_second']:.3g}",
                       f"{r['bytes_per_particle']:.0f}")
     _out.print(table)
+
+
+class _PointsColumn(ProgressColumn):
+    """Points done, failed, running and skipped, of the total."""
+
+    def render(self, task: Task) -> Text:
+        f = task.fields
+        text = Text(f"{f.get('finished', 0)}/{f.get('points', 0)} points", style="bold")
+        text.append(f"  done {f.get('done', 0)}", style="green")
+        text.append(f"  failed {f.get('failed', 0)}", style="red" if f.get("failed") else "")
+        text.append(f"  running {f.get('running', 0)}", style="cyan")
+        if f.get("skipped"):
+            text.append(f"  skipped {f.get('skipped', 0)}", style="dim")
+        return text
+
+
+class _LeftColumn(ProgressColumn):
+    """Elapsed wall time and the estimated time left."""
+
+    def render(self, task: Task) -> Text:
+        elapsed = task.fields.get("elapsed", 0.0)
+        left = task.fields.get("left")
+        text = f"{_hms(elapsed)} elapsed"
+        text += f", {_hms(left)} left" if left is not None else ", time left: -"
+        return Text(text, style="yellow")
+
+
+def _hms(seconds: float) -> str:
+    seconds = round(seconds)
+    return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
+
+
+@contextlib.contextmanager
+def sweep_progress(quiet: bool, label: str = "sweep"):
+    """A rich progress display for sweeps; yields the callback that :func:`run_points` takes."""
+    if quiet:
+        yield None
+        return
+    columns = (TextColumn("{task.description:<10}"), BarColumn(), _PointsColumn(), _LeftColumn())
+    with Progress(*columns, console=_err, transient=False, refresh_per_second=4) as bar:
+        task = bar.add_task(label, total=1.0)
+
+        def update(state: Any) -> None:
+            fraction = (state.cost_done / state.cost_total) if state.cost_total else 1.0
+            bar.update(task, completed=fraction if state.cost_total else 1.0,
+                       points=state.total, finished=state.finished, done=state.done,
+                       failed=state.failed, running=state.running, skipped=state.skipped,
+                       elapsed=state.elapsed, left=state.seconds_left)
+
+        yield update
+
+
+@app.command()
+def sweep(
+    sweep_file: Annotated[Path, typer.Argument(help="Sweep file (TOML): base config and grid.")],
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Sweep directory (created; reused on a rerun).")
+    ] = ...,  # type: ignore[assignment]
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", help="Address of a running dask scheduler "
+                                         "(tcp://host:port) or its scheduler file; default: a "
+                                         "LocalCluster on this machine.", show_default=False),
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", "-w", min=1, help="LocalCluster worker processes "
+                                                    "(default: one per core).",
+                     show_default=False),
+    ] = None,
+    dry_run: Annotated[
+        bool, typer.Option("--dry-run", help="List the points and their state; run nothing.")
+    ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+) -> None:
+    """Run a parameter sweep on dask.distributed: one directory per point under DIR/points,
+    then DIR/results.parquet and DIR/results.csv. A rerun skips the finished points."""
+    from vibrobox import sweep as sw
+
+    try:
+        spec = sw.SweepSpec.from_toml(sweep_file)
+        points = spec.points()
+    except ConfigError as exc:
+        raise _fail(str(exc), EXIT_USAGE) from None
+    if out.exists() and not out.is_dir():
+        raise _fail(f"output path '{out}' exists and is not a directory", EXIT_USAGE)
+    if dry_run:
+        table = Table(title=f"sweep {spec.name}: {len(points)} points")
+        table.add_column("id")
+        for key in spec.swept_keys:
+            table.add_column(key, justify="right")
+        table.add_column("state")
+        for p in points:
+            table.add_row(p.id[:12], *(str(p.overrides.get(k, "")) for k in spec.swept_keys),
+                          sw.point_status(out / sw.POINTS, p.id))
+        _out.print(table)
+        return
+    try:
+        with sweep_progress(quiet, spec.name) as progress:
+            report, _ = sw.run_sweep(spec, out, scheduler=scheduler, workers=workers,
+                                     progress=progress)
+    except OSError as exc:
+        raise _fail(f"sweep failed: {exc}", EXIT_ENGINE) from None
+    if not quiet:
+        _out.print(f"{report.total} points: {report.skipped} already done, {report.done} run, "
+                   f"{report.failed} failed; wall {report.wall_seconds:.1f} s, "
+                   f"CPU {report.cpu_seconds:.1f} s; results in {out / sw.RESULTS_PARQUET}")
+    for pid, message in report.errors.items():
+        _err.print(Text(f"failed {pid}: ", style="red") + Text(message), soft_wrap=True)
+    if report.interrupted:
+        raise typer.Exit(EXIT_INTERRUPTED)
+    if report.failed:
+        raise typer.Exit(EXIT_ENGINE)
+
+
+@app.command()
+def reproduce(
+    targets: Annotated[
+        list[str],
+        typer.Argument(help="What to reproduce: fig1, fig2, fig3, fig4, gap, rough, width, "
+                            "gamma, tc, convergence, or all.", show_default=False),
+    ],
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Where figures, tables and claims go.")
+    ] = ...,  # type: ignore[assignment]
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Reduced size: fewer points, shorter runs.")
+    ] = False,
+    runs: Annotated[
+        Path | None,
+        typer.Option("--runs", help="Where the point directories go (default: OUT/runs).",
+                     show_default=False),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", help="Address or scheduler file of a running dask "
+                                         "scheduler; default: a LocalCluster.",
+                     show_default=False),
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", "-w", min=1, help="LocalCluster worker processes "
+                                                    "(default: one per core).",
+                     show_default=False),
+    ] = None,
+    no_figures: Annotated[
+        bool, typer.Option("--no-figures", help="Only run the sweeps.")
+    ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+) -> None:
+    """Reproduce figures and studies of McNamara & Falcon (2005): run (or reuse) their sweeps,
+    draw OUT/TARGET.png and .pdf, and check the paper's claims (OUT/claims.md)."""
+    from vibrobox import reproduce as rp
+
+    unknown = [t for t in targets if t != "all" and t not in rp.TARGET_NAMES]
+    if unknown:
+        raise _fail(f"unknown target(s) {', '.join(unknown)} (known: "
+                    f"{', '.join(rp.TARGET_NAMES)}, all)", EXIT_USAGE)
+
+    def progress(target: str) -> Any:
+        return sweep_progress(quiet, target)
+
+    def log(message: str) -> None:
+        if not quiet:
+            _err.print(message, markup=False, soft_wrap=True)
+
+    try:
+        timing = rp.reproduce(targets, out, quick=quick, runs=runs, scheduler=scheduler,
+                              workers=workers, draw=not no_figures, progress=progress, log=log)
+    except KeyboardInterrupt:
+        _err.print("[yellow]interrupted; finished points are kept, rerun to continue[/yellow]")
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    failed = sum(t.get("failed", 0) for t in timing["targets"].values())
+    if not quiet:
+        _out.print(f"done in {timing['last_call_wall_seconds']:.1f} s; figures, tables and "
+                   f"claims in {out}")
+    if failed:
+        raise typer.Exit(EXIT_ENGINE)
 
 
 def main() -> None:
