@@ -1,0 +1,250 @@
+"""``vibrobox reproduce``: run (or reuse) the sweeps of a target and draw its figures.
+
+How it works:
+
+- A target (``fig1`` … ``gamma``, ``convergence``, or ``all``) names the sweeps of
+  :mod:`vibrobox.studies`. Their points run on one dask client, all in one points folder
+  (``RUNS/points``, by default ``OUT/runs/points``), so a point shared by several targets runs
+  once, and a rerun reuses every finished point.
+- For each sweep, ``OUT/sweeps/NAME.toml`` records it (``vibrobox sweep`` runs it again) and
+  ``OUT/tables/NAME.csv`` / ``.parquet`` hold its results table (one row per point).
+- :mod:`vibrobox.figures` draws each target's figures (``OUT/TARGET.png`` and ``.pdf``) and
+  checks the paper's claims about it; the claims go to ``OUT/claims.json`` and ``OUT/claims.md``
+  (claim, measured, verdict). ``all`` runs the targets one after another, so the figures
+  already drawn survive an interruption.
+- ``OUT/timing.json`` records, per target, the points run and skipped, the wall time of this
+  call and the CPU time of every point (summed over the tables, so it counts the runs however
+  many calls they took), plus the machine.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager, nullcontext
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from vibrobox import studies
+from vibrobox.studies import Scale
+from vibrobox.sweep import (
+    POINTS,
+    ProgressHook,
+    SweepSpec,
+    collect,
+    open_client,
+    run_points,
+    write_table,
+)
+
+__all__ = ["TARGET_NAMES", "Context", "machine_description", "reproduce"]
+
+#: Every target, in the order ``all`` runs them.
+TARGET_NAMES: tuple[str, ...] = tuple(studies.TARGETS)
+
+
+@dataclass
+class Context:
+    """What a target's drawing function gets: where things are and the tables of its sweeps."""
+
+    target: str
+    scale: Scale
+    out: Path
+    points_dir: Path
+    sweeps: dict[str, SweepSpec]
+    tables: dict[str, Any]
+    claims: list[dict[str, Any]] = field(default_factory=list)
+
+    def claim(self, claim: str, measured: str, verdict: str, note: str = "",
+              key: str = "") -> None:
+        """Record a claim of the paper with what was measured. ``verdict`` is ``"agrees"``,
+        ``"partly"``, ``"disagrees"`` or ``"n/a"`` (nothing to compare)."""
+        self.claims.append({"target": self.target, "key": key, "claim": claim,
+                            "measured": measured, "verdict": verdict, "note": note})
+
+    def figure_path(self, stem: str) -> Path:
+        return self.out / stem
+
+
+def machine_description() -> dict[str, Any]:
+    """The machine: host, processor, cores, memory, Python."""
+    info: dict[str, Any] = {"host": platform.node(), "system": platform.platform(),
+                            "python": platform.python_version(), "cores": os.cpu_count()}
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    info["processor"] = line.split(":", 1)[1].strip()
+                    break
+        with open("/proc/meminfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("MemTotal"):
+                    info["memory_gib"] = round(int(line.split()[1]) / 2**20, 1)
+                    break
+    except OSError:
+        pass
+    return info
+
+
+def _load_json(path: Path, default: Any) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return default
+
+
+def _write_json(path: Path, value: Any) -> None:
+    from vibrobox.writers import _jsonable
+
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(_jsonable(value), indent=2, allow_nan=False) + "\n",
+                   encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
+              runs: str | Path | None = None, scheduler: str | None = None,
+              workers: int | None = None, draw: bool = True,
+              progress: Callable[[str], AbstractContextManager[ProgressHook | None]]
+              | None = None,
+              log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run the sweeps of ``targets`` (``"all"`` for every one) and draw their figures.
+
+    Args:
+        targets: target names, or ``["all"]``.
+        out: where figures, tables, sweep files, claims and timing go.
+        quick: the reduced scale (:data:`vibrobox.studies.QUICK`).
+        runs: where the point directories go (default ``OUT/runs``).
+        scheduler, workers: as for :func:`vibrobox.sweep.open_client`.
+        draw: draw figures and check claims after the runs.
+        progress: ``progress(target)`` gives a context manager that yields the progress
+            callback for that target's points.
+        log: where one-line messages go.
+
+    Returns:
+        the timing record (also written to ``OUT/timing.json``).
+    """
+    names = list(TARGET_NAMES) if "all" in targets else list(dict.fromkeys(targets))
+    unknown = [t for t in names if t not in studies.TARGETS]
+    if unknown:
+        raise ValueError(f"unknown target(s) {', '.join(unknown)} "
+                         f"(known: {', '.join(TARGET_NAMES)}, all)")
+    scale = studies.QUICK if quick else studies.FULL
+    out = Path(out)
+    runs_dir = Path(runs) if runs is not None else out / "runs"
+    points_dir = runs_dir / POINTS
+    for sub in ("tables", "sweeps"):
+        (out / sub).mkdir(parents=True, exist_ok=True)
+    points_dir.mkdir(parents=True, exist_ok=True)
+    gitignore = out / ".gitignore"
+    if runs is None and not gitignore.exists():
+        gitignore.write_text("# raw point directories (time series, profiles): not committed\n"
+                             "runs/\n", encoding="utf-8")
+
+    timing_path = out / "timing.json"
+    timing = _load_json(timing_path, {})
+    timing.setdefault("targets", {})
+    timing["scale"] = scale.name
+    timing["machine"] = machine_description()
+    claims_path = out / "claims.json"
+    claims_all = _load_json(claims_path, [])
+
+    t_start = time.perf_counter()
+    specs_by_target = {t: studies.sweeps_for(t, scale) for t in names}
+    needs_cluster = any(specs_by_target[t] for t in names)
+    client_cm = open_client(scheduler, workers) if needs_cluster else nullcontext(None)
+    with client_cm as client:
+        for target in names:
+            specs = specs_by_target[target]
+            t0 = time.perf_counter()
+            points = {}
+            for spec in specs:
+                (out / "sweeps" / f"{spec.name}.toml").write_text(spec.to_toml(),
+                                                                   encoding="utf-8")
+                for p in spec.points():
+                    points.setdefault(p.id, p)
+            report = None
+            if points:
+                log(f"[{target}] {len(points)} points")
+                with (progress(target) if progress else nullcontext(None)) as hook:
+                    report = run_points(list(points.values()), points_dir, client=client,
+                                        progress=hook)
+            tables = {}
+            for spec in specs:
+                table = collect(spec.points(), points_dir)
+                write_table(table, out / "tables", spec.name)
+                tables[spec.name] = table
+            wall = time.perf_counter() - t0
+            record = timing["targets"].get(target, {})
+            cpu_total = sum(float(t["cpu_seconds"].fillna(0).sum()) for t in
+                            _distinct_tables(tables))
+            record.update({
+                "points": len(points),
+                "skipped": report.skipped if report else 0,
+                "run": report.done if report else 0,
+                "failed": report.failed if report else 0,
+                "wall_seconds_this_call": round(wall, 2),
+                "cpu_seconds_all_points": round(cpu_total, 2),
+            })
+            # The wall time of the call that ran most of the points is the one to report.
+            if report and report.done and report.done >= record.get("run_wall_points", 0):
+                record["run_wall_seconds"] = round(report.wall_seconds, 2)
+                record["run_wall_points"] = report.done
+            timing["targets"][target] = record
+            if report and report.failed:
+                log(f"[{target}] {report.failed} point(s) failed: "
+                    + "; ".join(list(report.errors.values())[:3]))
+            if report and report.interrupted:
+                _write_json(timing_path, timing)
+                raise KeyboardInterrupt
+            if draw:
+                ctx = Context(target=target, scale=scale, out=out, points_dir=points_dir,
+                              sweeps={s.name: s for s in specs}, tables=tables)
+                try:
+                    from vibrobox import figures
+
+                    figures.draw(ctx)
+                    claims_all = [c for c in claims_all if c.get("target") != target]
+                    claims_all.extend(ctx.claims)
+                    log(f"[{target}] figures drawn, {len(ctx.claims)} claims checked")
+                except Exception as exc:  # noqa: BLE001 - one broken figure must not stop all
+                    log(f"[{target}] drawing failed: {type(exc).__name__}: {exc}")
+                    (out / f"{target}.error.txt").write_text(traceback.format_exc(),
+                                                              encoding="utf-8")
+                else:
+                    err_file = out / f"{target}.error.txt"
+                    if err_file.exists():
+                        err_file.unlink()
+            _write_json(timing_path, timing)
+            order = {t: i for i, t in enumerate(TARGET_NAMES)}
+            claims_all.sort(key=lambda c: order.get(c.get("target"), 99))
+            _write_json(claims_path, claims_all)
+            _write_claims_md(out / "claims.md", claims_all)
+    timing["last_call_wall_seconds"] = round(time.perf_counter() - t_start, 2)
+    _write_json(timing_path, timing)
+    return timing
+
+
+def _distinct_tables(tables: dict[str, Any]):
+    """The tables with each point counted once (sweeps of a target may share points)."""
+    seen: set[str] = set()
+    for table in tables.values():
+        mask = ~table["point_id"].isin(seen)
+        seen.update(table["point_id"].tolist())
+        yield table[mask]
+
+
+def _write_claims_md(path: Path, claims: list[dict[str, Any]]) -> None:
+    lines = ["| target | claim (paper) | measured (vibrobox) | verdict | why / note |",
+             "|---|---|---|---|---|"]
+    for c in claims:
+        cells = [c.get("target", ""), c.get("claim", ""), c.get("measured", ""),
+                 c.get("verdict", ""), c.get("note", "")]
+        lines.append("| " + " | ".join(str(x).replace("|", "\\|").replace("\n", " ")
+                                       for x in cells) + " |")
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
