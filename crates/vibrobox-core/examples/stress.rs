@@ -3,6 +3,14 @@
 use std::time::Instant;
 use vibrobox_core::{BoundaryZ, Engine, EngineConfig, Restitution};
 
+/// Peak resident memory of this process so far [bytes] (VmHWM, Linux).
+fn peak_rss() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|t| t.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok()))
+        .map_or(0, |kb| kb * 1024)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let case = args.get(1).map(String::as_str).unwrap_or("dense-bed");
@@ -30,10 +38,14 @@ fn main() {
     let mut e = Engine::new(cfg).unwrap();
     let t0 = Instant::now();
     let mut checks = 0;
+    let mut rss_at_million = None;
     while e.counters().events < events {
         e.advance(f64::INFINITY, every).unwrap();
         e.check().unwrap();
         checks += 1;
+        if rss_at_million.is_none() && e.counters().events >= 1_000_000 {
+            rss_at_million = Some(peak_rss());
+        }
         if checks % 20 == 0 {
             let c = e.counters();
             eprintln!("{case}: {} events, t = {:.3} s, tc-elastic {:.3}, memory {} B", c.events, e.time(),
@@ -41,6 +53,7 @@ fn main() {
         }
     }
     let c = e.counters();
-    println!("{case}: {} events in {:.1} s wall, simulated {:.3} s, {} checks passed, collisions {}, tc-elastic {}, memory {} B",
-        c.events, t0.elapsed().as_secs_f64(), e.time(), checks, c.collisions(), c.tc_elastic_collisions, e.memory_bytes());
+    println!("{case}: {} events in {:.1} s wall, simulated {:.3} s, {} checks passed, collisions {}, tc-elastic {}, engine memory {} B, peak RSS at 1e6 events {} B, at the end {} B",
+        c.events, t0.elapsed().as_secs_f64(), e.time(), checks, c.collisions(), c.tc_elastic_collisions, e.memory_bytes(),
+        rss_at_million.unwrap_or(0), peak_rss());
 }
