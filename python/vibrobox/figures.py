@@ -728,8 +728,11 @@ def draw_width(ctx: Context) -> None:
     ref = done[np.isclose(done["system.width"], 0.20)]
     notes, worst_pct = [], 0.0
     rows = []
+    keep = ["system.layers", "piston.frequency", "system.width", "lid_pressure",
+            "lid_pressure_err"]
+    ref = ref[keep]
     for w in (0.10, 0.40):
-        other = done[np.isclose(done["system.width"], w)]
+        other = done[np.isclose(done["system.width"], w)][keep]
         both = other.merge(ref, on=["system.layers", "piston.frequency"], suffixes=("", "_r"))
         if both.empty:
             continue

@@ -51,22 +51,22 @@ from vibrobox.config import Config
 from vibrobox.errors import ConfigError
 
 __all__ = [
-    "SweepSpec",
+    "PARAMETER_COLUMNS",
+    "SUMMARY_COLUMNS",
     "SweepPoint",
     "SweepProgress",
     "SweepReport",
-    "PARAMETER_COLUMNS",
-    "SUMMARY_COLUMNS",
-    "statepoint",
-    "point_id",
-    "point_status",
-    "parameters",
-    "run_points",
-    "run_sweep",
+    "SweepSpec",
     "collect",
-    "write_table",
     "load_sweep",
     "open_client",
+    "parameters",
+    "point_id",
+    "point_status",
+    "run_points",
+    "run_sweep",
+    "statepoint",
+    "write_table",
 ]
 
 SWEEP_VERSION = 1
@@ -396,7 +396,9 @@ def parameters(cfg: Config) -> dict[str, Any]:
         "system.layers": r.layers, "system.particles": r.particles,
         "system.diameter": s.diameter, "system.mass": s.mass, "system.width": s.width,
         "system.gravity": s.gravity,
-        "boundary.z": cfg.boundary.z, "boundary.lid_gap": r.height - r.rest_height,
+        "boundary.z": cfg.boundary.z,
+        # The gap as the config gives it (h - h0 would carry rounding noise), else h - h0.
+        "boundary.lid_gap": cfg.to_dict()["boundary"].get("lid_gap", r.height - r.rest_height),
         "boundary.height": r.height,
         "piston.amplitude": r.amplitude, "piston.frequency": p.frequency,
         "piston.waveform": p.waveform,
@@ -438,7 +440,7 @@ def _run_point(config: dict[str, Any]) -> dict[str, Any]:
     try:
         result = Simulation(Config.from_dict(config)).run()
         error = None
-    except BaseException as exc:  # noqa: BLE001 - every failure is recorded, none is fatal
+    except BaseException as exc:
         if isinstance(exc, KeyboardInterrupt):
             raise
         result = None
@@ -537,7 +539,7 @@ def open_client(scheduler: str | None = None, workers: int | None = None):
         return
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     try:
         client = Client(cluster)
         try:
