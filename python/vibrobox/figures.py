@@ -119,7 +119,8 @@ def _pressure_panels(ctx: Context, tables: Sequence[tuple[str, pd.DataFrame]], s
     plt = _plt()
     ncols = ncols or len(tables)
     nrows = math.ceil(len(tables) / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 3.0 * nrows), squeeze=False)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 3.0 * nrows), squeeze=False,
+                             layout="constrained")
     for ax, (name, table) in zip(axes.flat, tables):
         done = _done(table)
         keys = sorted(done[colour_by].unique())
@@ -368,6 +369,8 @@ def draw_fig3(ctx: Context) -> None:
     for law, s in stats.items():
         rows.append({"law": law, **{k: v for k, v in s.items() if k != "dir"}})
     _table_out(ctx, pd.DataFrame(rows), "fig3-stats")
+    _draw_phase_profiles(ctx, [(title, stats[law]["dir"]) for title, law in cases
+                               if law in stats], diameter)
     a, b = stats.get("mcnamara-falcon"), stats.get("constant")
     if a:
         ctx.claim("(a) r(v): disks concentrated in the upper half of the chamber",
@@ -400,6 +403,43 @@ def draw_fig3(ctx: Context) -> None:
                   key="fig3.b.cluster")
 
 
+def _draw_phase_profiles(ctx: Context, cases: Sequence[tuple[str, Any]], diameter: float) -> None:
+    """Phase-resolved profiles: area fraction and kinetic energy per disk against height and
+    piston phase (phase 0: piston at its lowest point), one row per case."""
+    plt = _plt()
+    if not cases:
+        return
+    fig, axes = plt.subplots(len(cases), 2, figsize=(10, 2.8 * len(cases)), squeeze=False,
+                             layout="constrained")
+    for row, (title, d) in enumerate(cases):
+        _, phase = an.read_profiles(d)
+        if phase.empty:
+            continue
+        phases = np.sort(phase["phase"].unique())
+        z = np.sort(phase["z"].unique())
+        grid = phase.pivot(index="z", columns="phase", values="density").reindex(
+            index=z, columns=phases).to_numpy() * math.pi * diameter**2 / 4
+        energy = phase.pivot(index="z", columns="phase", values="kinetic_energy").reindex(
+            index=z, columns=phases).to_numpy()
+        step = phases[1] - phases[0] if len(phases) > 1 else 1.0
+        p_edges = np.append(phases, phases[-1] + step)
+        dz = z[1] - z[0] if len(z) > 1 else 1.0
+        z_edges = np.append(z - dz / 2, z[-1] + dz / 2) * 1e3
+        im = axes[row, 0].pcolormesh(p_edges, z_edges, grid, cmap="Greys", shading="flat")
+        fig.colorbar(im, ax=axes[row, 0], label="area fraction")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            im2 = axes[row, 1].pcolormesh(p_edges, z_edges, np.log10(energy), cmap="inferno",
+                                          shading="flat")
+        fig.colorbar(im2, ax=axes[row, 1], label="log10 kinetic energy per disk [J]")
+        for ax in axes[row]:
+            ax.set_xlabel("piston phase (0: lowest point)")
+            ax.set_ylabel("height z [mm]")
+            ax.set_title(title)
+    fig.suptitle("Fig. 3 beds, phase-resolved: density and kinetic energy against height and "
+                 "piston phase")
+    _save(ctx, fig, "fig3-phase")
+
+
 # ----- Fig. 4 ----------------------------------------------------------------------------------
 
 
@@ -407,7 +447,7 @@ def draw_fig4(ctx: Context) -> None:
     plt = _plt()
     panels = [("fig4a-g0-r095", "(a) g = 0, r = 0.95"), ("fig4b-g0-rv", "(b) g = 0, r(v)"),
               ("fig4c-g98-r095", "(c) g = 9.8, r = 0.95"), ("fig4d-g98-rv", "(d) g = 9.8, r(v)")]
-    fig, axes = plt.subplots(2, 2, figsize=(8, 6.2), sharex=True)
+    fig, axes = plt.subplots(2, 2, figsize=(8, 6.2), sharex=True, layout="constrained")
     fits = {}
     for ax, (name, title) in zip(axes.flat, panels):
         e = an.fit_exponents(ctx.tables[name])

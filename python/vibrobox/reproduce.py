@@ -226,8 +226,45 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
             _write_json(claims_path, claims_all)
             _write_claims_md(out / "claims.md", claims_all)
     timing["last_call_wall_seconds"] = round(time.perf_counter() - t_start, 2)
+    _write_cost_tables(out)
     _write_json(timing_path, timing)
     return timing
+
+
+def _write_cost_tables(out: Path) -> None:
+    """Where the time goes: CPU time and events by sweep (``tables/cost-by-sweep.csv``) and the
+    30 most expensive points (``tables/cost-slowest-points.csv``), from the sweep tables in
+    ``OUT/tables`` (each point counted once)."""
+    import pandas as pd
+
+    frames = []
+    for path in sorted((out / "tables").glob("*.parquet")):
+        frame = pd.read_parquet(path)
+        if "point_id" in frame.columns and "cpu_seconds" in frame.columns:
+            frames.append(frame.assign(sweep=path.stem))
+    if not frames:
+        return
+    every = pd.concat(frames, ignore_index=True)
+    every = every[every["status"] == "done"]
+    counts = ["events", "collisions", "pair_collisions", "lid_collisions", "piston_collisions",
+              "tc_elastic_collisions", "cell_crossings", "stale_events"]
+    by_sweep = every.groupby("sweep").agg(points=("point_id", "size"),
+                                          cpu_seconds=("cpu_seconds", "sum"),
+                                          simulated_seconds=("simulated_seconds", "sum"),
+                                          **{c: (c, "sum") for c in counts})
+    by_sweep.reset_index().to_csv(out / "tables" / "cost-by-sweep.csv", index=False)
+    distinct = every.drop_duplicates("point_id")
+    cols = ["sweep", "point_id", "collisions.law", "collisions.restitution", "system.gravity",
+            "system.layers", "system.width", "piston.frequency", "piston.amplitude",
+            "run.measure_periods", "cpu_seconds", "wall_seconds", "simulated_seconds",
+            *counts, "events_per_second"]
+    distinct.sort_values("cpu_seconds", ascending=False).head(30)[cols].to_csv(
+        out / "tables" / "cost-slowest-points.csv", index=False)
+    total = {"points": len(distinct),
+             "cpu_seconds": float(distinct["cpu_seconds"].sum()),
+             "events": int(distinct["events"].sum()),
+             "collisions": int(distinct["collisions"].sum())}
+    _write_json(out / "tables" / "cost-total.json", total)
 
 
 def _distinct_tables(tables: dict[str, Any]):
