@@ -124,8 +124,10 @@ def fit_exponents(table: pd.DataFrame, *, by: Sequence[str] = ("system.layers",)
 
 
 def pressure_maxima(table: pd.DataFrame, *, by: Sequence[str] = ("piston.frequency",),
-                    n_col: str = "system.layers", y: str = "lid_pressure") -> pd.DataFrame:
-    """Where P(n) peaks, for each group (default: each frequency).
+                    n_col: str = "system.layers", y: str = "lid_pressure",
+                    n_upto: float | None = None) -> pd.DataFrame:
+    """Where P(n) peaks, for each group (default: each frequency), over n <= ``n_upto`` (all n
+    when None).
 
     Returns:
         ``by`` columns, ``n_max`` (the n of the largest P on the grid), ``p_max``, ``interior``
@@ -133,7 +135,10 @@ def pressure_maxima(table: pd.DataFrame, *, by: Sequence[str] = ("piston.frequen
         ``drop_after`` (P at the largest n over ``p_max``).
     """
     rows = []
-    for key, group in table[table["status"] == "done"].groupby(list(by), sort=True):
+    done = table[table["status"] == "done"]
+    if n_upto is not None:
+        done = done[done[n_col] <= n_upto]
+    for key, group in done.groupby(list(by), sort=True):
         key = key if isinstance(key, tuple) else (key,)
         g = group.sort_values(n_col)
         if g.empty:

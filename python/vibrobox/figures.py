@@ -135,7 +135,19 @@ def _pressure_panels(ctx: Context, tables: Sequence[tuple[str, pd.DataFrame]], s
         if logy:
             ax.set_yscale("log")
         ax.set_title(name)
-        ax.legend(ncol=2, frameon=False)
+        if len(keys) > 5:
+            # Many curves (the frequencies): a colour bar reads better than a legend.
+            from matplotlib.cm import ScalarMappable
+            from matplotlib.colors import Normalize
+
+            sm = ScalarMappable(norm=Normalize(min(keys), min(keys) + (max(keys) - min(keys))
+                                               / 0.9), cmap=plt.get_cmap("viridis"))
+            bar = fig.colorbar(sm, ax=ax, pad=0.01)
+            bar.set_label(colour_by.split(".")[-1] + (" [Hz]" if "frequency" in colour_by
+                                                      else ""))
+            bar.ax.set_ylim(min(keys), max(keys))
+        else:
+            ax.legend(ncol=2, frameon=False)
     for ax in list(axes.flat)[len(tables):]:
         ax.set_visible(False)
     fig.suptitle(title)
@@ -189,11 +201,17 @@ def draw_fig2(ctx: Context) -> None:
                            ("(d) $r = 0.7$", r07)], "fig2",
                      "Fig. 2: lid pressure against $n$, $f$ = 10 to 30 Hz (bottom to top), "
                      "$g$ = 9.8 m/s², $h - h_0$ = 15 mm")
-    maxima = {name: an.pressure_maxima(tab) for name, tab in
+    # The maximum near n = 1 is the one below the region n >= 4 where the paper sees a
+    # resonance (Sec. III A); the global maximum may be the resonance itself.
+    maxima = {name: an.pressure_maxima(tab, n_upto=4.0) for name, tab in
               (("rv", rv), ("r095", r95), ("r07", r07))}
+    global_max = {name: an.pressure_maxima(tab) for name, tab in
+                  (("rv", rv), ("r095", r95), ("r07", r07))}
     frames = []
     for name, m in maxima.items():
-        frames.append(m.assign(law=name))
+        frames.append(m.assign(law=name, range="n <= 4"))
+    for name, m in global_max.items():
+        frames.append(m.assign(law=name, range="all n"))
     _table_out(ctx, pd.concat(frames, ignore_index=True), "fig2-maxima")
 
     d_rv = _done(rv)
@@ -212,16 +230,17 @@ def draw_fig2(ctx: Context) -> None:
         n20 = float(f20["n_max"].iloc[0]) if len(f20) else math.nan
         listing = ", ".join(f"{f:.0f}: {n:g}" for f, n in zip(m["piston.frequency"], m["n_max"]))
         ctx.claim("(b) r(v): P passes through a maximum near n ≈ 1 (about one layer)",
-                  f"n at max P by f [Hz]: {listing}",
+                  f"n at max P (n ≤ 4) by f [Hz]: {listing}",
                   "agrees" if inside.all() else ("partly" if inside.mean() >= 0.5
                                                  else "disagrees"),
                   key="fig2.max",
                   note=("maximum in 0.5 ≤ n ≤ 2 for "
                         f"{int(inside.sum())} of {len(m)} frequencies; at f = 20 Hz: n = {n20:g}"))
         ctx.claim("(b) r(v): beyond the maximum P decreases",
-                  f"P(n_largest) / P_max = {m['drop_after'].min():.2f} … "
+                  f"P(n = 4) / P_max(n ≤ 4) = {m['drop_after'].min():.2f} … "
                   f"{m['drop_after'].max():.2f}",
-                  "agrees" if (m["drop_after"] < 0.9).all() else "partly", key="fig2.fall")
+                  "agrees" if (m["drop_after"] < 0.9).all() else "partly", key="fig2.fall",
+                  note="at larger n the resonance (next row) can raise P again")
     res = _nonmonotonic_in_f(d_rv)
     ctx.claim("(b) r(v): for n ≥ 4 a resonance appears at some frequencies",
               ("P(f) has a significant (3σ) local extremum at "
@@ -236,7 +255,7 @@ def draw_fig2(ctx: Context) -> None:
                             suffixes=("_95", "_rv"))
     if len(both):
         ratio = both["lid_pressure_95"] / both["lid_pressure_rv"]
-        m95 = maxima["r095"]
+        m95 = global_max["r095"]
         late = (~m95["n_max"].between(0.5, 2.0)).mean() if len(m95) else math.nan
         ctx.claim("(c) r = 0.95: higher pressures than r(v) (the text: weaker dissipation)",
                   f"P(0.95) / P(r(v)) = {ratio.min():.2f} … {ratio.max():.2f} "
@@ -252,10 +271,12 @@ def draw_fig2(ctx: Context) -> None:
                        "figure itself is not in our copy of the paper")
     m07 = maxima["r07"]
     if len(m07):
+        res07 = _nonmonotonic_in_f(_done(r07))
         ctx.claim("(d) r = 0.7: P decreases at large n, like (b)",
-                  f"P(n_largest) / P_max = {m07['drop_after'].min():.2f} … "
+                  f"P(n = 4) / P_max(n ≤ 4) = {m07['drop_after'].min():.2f} … "
                   f"{m07['drop_after'].max():.2f}; n at max: "
-                  f"{m07['n_max'].min():g} … {m07['n_max'].max():g}",
+                  f"{m07['n_max'].min():g} … {m07['n_max'].max():g}; resonance-like extrema "
+                  f"of P(f) at n = {', '.join(f'{n:g}' for n in res07) or 'none'}",
                   "agrees" if (m07["drop_after"] < 0.9).all() else "partly",
                   key="fig2.d.fall")
     mb = pd.concat([momentum_balance(_done(x)) for x in (rv, r95, r07)])

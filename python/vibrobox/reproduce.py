@@ -25,7 +25,7 @@ import platform
 import time
 import traceback
 from collections.abc import Callable, Sequence
-from contextlib import AbstractContextManager, nullcontext
+from contextlib import AbstractContextManager, ExitStack, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,6 +38,7 @@ from vibrobox.sweep import (
     SweepSpec,
     collect,
     open_client,
+    point_status,
     run_points,
     write_table,
 )
@@ -156,9 +157,16 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
 
     t_start = time.perf_counter()
     specs_by_target = {t: studies.sweeps_for(t, scale) for t in names}
-    needs_cluster = any(specs_by_target[t] for t in names)
-    client_cm = open_client(scheduler, workers) if needs_cluster else nullcontext(None)
-    with client_cm as client:
+    stack = ExitStack()
+    clients: list[Any] = []
+
+    def client_for(points: Sequence[Any]) -> Any:
+        """The dask client, opened when the first point that is not finished needs it."""
+        if not clients and any(point_status(points_dir, p.id) != "done" for p in points):
+            clients.append(stack.enter_context(open_client(scheduler, workers)))
+        return clients[0] if clients else None
+
+    with stack:
         for target in names:
             specs = specs_by_target[target]
             t0 = time.perf_counter()
@@ -172,7 +180,8 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
             if points:
                 log(f"[{target}] {len(points)} points")
                 with (progress(target) if progress else nullcontext(None)) as hook:
-                    report = run_points(list(points.values()), points_dir, client=client,
+                    todo = list(points.values())
+                    report = run_points(todo, points_dir, client=client_for(todo),
                                         progress=hook)
             tables = {}
             for spec in specs:
