@@ -626,14 +626,27 @@ def draw_convergence(ctx: Context) -> None:
                       "agrees" if at["P_rel_err"].max() < 0.02 and at["T_rel_err"].max() < 0.02
                       else "partly", key="conv.error")
     if len(trans):
-        after = trans[trans["start_periods"] >= 10]
-        dev = (after["P_rel"] - 1).abs().groupby(after["point"]).max()
+        # Is anything left of the transient after 10 periods? Compare the mean of the windows
+        # in [10, warm-up) with the steady value, against the window-to-window noise seen
+        # after the warm-up.
         first = trans[trans["start_periods"] == 0]
+        worst, verdict_ok = 0.0, True
+        for _, g in trans.groupby("point"):
+            early = g[(g["start_periods"] >= 10) & (g["start_periods"] < warm)]["P_rel"]
+            late = g[g["start_periods"] >= warm]["P_rel"]
+            if len(early) < 2 or len(late) < 2:
+                continue
+            dev = abs(float(early.mean()) - 1)
+            noise = float(late.std(ddof=1)) / math.sqrt(len(early))
+            worst = max(worst, dev)
+            verdict_ok &= dev < 3 * noise + 0.02
         ctx.claim(f"warm-up: {warm:g} periods are enough for the transient",
                   f"first 5 periods: P / P_steady = {first['P_rel'].min():.2f} … "
-                  f"{first['P_rel'].max():.2f}; from 10 periods on every 5-period window is "
-                  f"within {dev.max():.0%} of the steady value (window noise included)",
-                  "agrees", key="conv.warmup")
+                  f"{first['P_rel'].max():.2f}; mean over periods 10 … {warm:g}: within "
+                  f"{worst:.1%} of the steady value at every point",
+                  "agrees" if verdict_ok else "partly", key="conv.warmup",
+                  note="criterion: the mean of the 5-period windows from 10 periods to the "
+                       "end of the warm-up is within 3 noise errors (+2 %) of the steady P")
 
 
 # ----- t_c -------------------------------------------------------------------------------------
@@ -641,7 +654,8 @@ def draw_convergence(ctx: Context) -> None:
 
 def draw_tc(ctx: Context) -> None:
     plt = _plt()
-    table = _done(ctx.tables["tc"]).copy()
+    table = _done(pd.concat([t for name, t in ctx.tables.items() if name.startswith("tc")],
+                            ignore_index=True)).copy()
     table["point"] = table.apply(_label_of, axis=1)
     ref = table[np.isclose(table["collisions.contact_time"], 1e-5)].set_index("point")
     rows = []
@@ -678,6 +692,15 @@ def draw_tc(ctx: Context) -> None:
         ax.legend(frameon=False)
     fig.suptitle("TC model: P and T when the contact time changes 10× each way")
     _save(ctx, fig, "tc")
+    small = res[np.isclose(res["contact_time"], 1e-7)]
+    if len(small):
+        ctx.claim("t_c → 0 (not in the paper): the dense r(v) beds one more decade down, "
+                  "t_c = 1e-7 s",
+                  "change of P from t_c = 1e-5 s: " + "; ".join(
+                      f"{p}: {100 * c:+.1f} ± {100 * e:.1f} %" for p, c, e in
+                      zip(small["point"], small["P_change"], small["P_change_err"])),
+                  "n/a", key="tc.1e-07",
+                  note="whether P converges as t_c decreases; compare with the t_c = 1e-6 s row")
     for tc in (1e-6, 1e-4):
         s = res[np.isclose(res["contact_time"], tc)]
         if s.empty:

@@ -229,10 +229,18 @@ def tc_sweeps(s: Scale) -> list[SweepSpec]:
     points = REPRESENTATIVE if s.name == "full" else {
         k: REPRESENTATIVE[k] for k in ("rv-n1-f20", "rv-n4-f20", "r07-n3-f30")}
     base = s.base(**{"run.measure_periods": float(s.tc_periods)})
-    return [SweepSpec(name="tc", base=base,
-                      grid=_grid(collisions__contact_time=CONTACT_TIMES),
-                      zips=(_zip_points(points),),
-                      description="the TC model's contact time")]
+    specs = [SweepSpec(name="tc", base=base,
+                       grid=_grid(collisions__contact_time=CONTACT_TIMES),
+                       zips=(_zip_points(points),),
+                       description="the TC model's contact time")]
+    if s.name == "full":
+        # Does the dense r(v) bed converge as t_c -> 0? One more decade down, where it moved.
+        dense = {k: REPRESENTATIVE[k] for k in ("rv-n4-f20", "rv-n8-f30")}
+        specs.append(SweepSpec(name="tc-small", base=base,
+                               grid=_grid(collisions__contact_time=[1e-7]),
+                               zips=(_zip_points(dense),),
+                               description="t_c = 1e-7 s at the dense r(v) points"))
+    return specs
 
 
 def convergence_sweeps(s: Scale) -> list[SweepSpec]:
