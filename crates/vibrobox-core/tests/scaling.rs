@@ -53,9 +53,8 @@ fn mean_and_error(values: &[f64]) -> (f64, f64) {
 /// engine's per-run jackknife errors over 20 blocks of 10 periods come out ≈ 25 % smaller than
 /// the seed-to-seed scatter here: the blocks are slightly correlated). The ratios must be 4 and
 /// 2 within 3 combined standard errors, and those errors must be small enough (< 2 %) that the
-/// test separates θ_P = 2 from θ_P = 2 ± 0.1 (2^0.1 ≈ 1.07).
+/// test separates θ_P = 2 from θ_P = 2 ± 0.1 (2^0.1 ≈ 1.07). About 5 s in release, 20 s in debug.
 #[test]
-#[cfg_attr(debug_assertions, ignore = "12 runs of 200 periods: about a minute in a debug build")]
 fn doubling_f_quadruples_pressure_and_doubles_collision_rate() {
     let runs = |f: f64, seeds: std::ops::RangeInclusive<u64>| -> Vec<BTreeMap<String, f64>> {
         seeds.map(|s| summary(weightless_bed(f, s))).collect()
