@@ -78,3 +78,24 @@ fn json_round_trip_and_chunked_advance_change_nothing() {
     assert_eq!(summary_bits(&reference.summary()), summary_bits(&chunked.summary()));
     assert!(reference.disks().iter().map(bits).eq(chunked.disks().iter().map(bits)));
 }
+
+/// Snapshots requested in the config are the states a twin run shows when stopped at those
+/// times: recording them does not perturb the run, and they are taken at the requested times.
+#[test]
+fn snapshots_are_the_states_at_the_requested_times() {
+    let times = [0.1, 0.25, 0.6];
+    let cfg = EngineConfig { snapshot_times: times.to_vec(), ..EngineConfig::paper_bed(2.0) };
+    let recorded = finished(cfg.clone());
+    assert_eq!(recorded.frames().len(), times.len());
+    let plain = finished(EngineConfig { snapshot_times: vec![], ..cfg.clone() });
+    assert!(recorded.disks().iter().map(bits).eq(plain.disks().iter().map(bits)), "snapshots changed the run");
+    let mut twin = Engine::new(EngineConfig { snapshot_times: vec![], ..cfg }).unwrap();
+    for (frame, &t) in recorded.frames().iter().zip(&times) {
+        assert!(twin.advance(t, u64::MAX).unwrap());
+        let f = twin.frame();
+        assert_eq!(frame.time, t);
+        for (a, b) in [(&frame.x, &f.x), (&frame.z, &f.z), (&frame.vx, &f.vx), (&frame.vz, &f.vz)] {
+            assert!(a.iter().map(|v| v.to_bits()).eq(b.iter().map(|v| v.to_bits())), "snapshot at {t} s");
+        }
+    }
+}
