@@ -264,9 +264,12 @@ impl Measurement {
         if now <= self.start {
             return (0, 0.0);
         }
-        let dt = (self.end - self.start) / self.blocks.len() as f64;
-        let done = (((now.min(self.end) - self.start) / dt).floor() as usize).min(self.blocks.len());
-        (done, done as f64 * dt)
+        // The same expression `block` uses to place an event, so a block counts as complete
+        // exactly when the clock has passed its end (and all B are complete at t_w + τ).
+        let nb = self.blocks.len();
+        let span = self.end - self.start;
+        let done = if now >= self.end { nb } else { (((now - self.start) / span * nb as f64) as usize).min(nb) };
+        (done, span * done as f64 / nb as f64)
     }
 
     /// Time-averaged observables with standard errors. The values use everything measured up

@@ -21,7 +21,7 @@ fn cell_crossing_under_gravity_does_not_loop() {
     assert!(c.collisions() > 100_000, "{c:?}");
 }
 
-/// Bug: at the end of a finished run the summary can leave out the last block of the
+/// Bug (fixed): at the end of a finished run the summary could leave out the last block of the
 /// measurement window. The number of completed blocks is computed as
 /// ⌊(t − t_w) / (τ / B)⌋, and in floating point τ / (τ / B) can come out as B − 1 ulp (for
 /// B = 7 with t_w = 0.1 s, τ = 0.06 s it is 6.999999999999999), so the floor is B − 1:
@@ -30,7 +30,6 @@ fn cell_crossing_under_gravity_does_not_loop() {
 /// `measured_seconds` = τ, for any B (here B = 7 and 100, which hit the rounding (τ = 0.06 s
 /// and 0.43 s), and the default 20, which does not).
 #[test]
-#[ignore = "engine bug: a finished run's summary can drop the last block (⌊τ/(τ/B)⌋ = B − 1 in f64)"]
 fn finished_run_summary_covers_every_block() {
     for (blocks, warmup, measure) in [(7, 0.1, 0.06), (7, 0.1, 0.009), (100, 0.1, 0.43), (20, 0.5, 2.0)] {
         let mut cfg = EngineConfig::paper_bed(1.0);
