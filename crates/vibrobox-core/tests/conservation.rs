@@ -109,3 +109,40 @@ fn elastic_energy_and_momentum_are_conserved_in_periodic_gas() {
     let v_rms = (2.0 * en / n).sqrt();
     assert!(px.hypot(pz) < 1e-9 * n * v_rms, "momentum ({px:e}, {pz:e}) per unit mass");
 }
+
+/// (c) Perfectly rough elastic disks (r = 1, r_t = +1 on every contact, SPEC §2): the contact
+/// velocity is reversed and no energy is lost, so E = Σ ½ m |v|² + ½ I ω² + m g z with
+/// I = ½ m (d/2)² is conserved to 1e-9, and energy really flows into rotation (the disks start
+/// without spin).
+#[test]
+fn elastic_rough_disks_conserve_energy_with_rotation() {
+    let mut cfg = elastic(EngineConfig::paper_bed(1.0));
+    cfg.particles = 200;
+    cfg.amplitude = 0.0;
+    cfg.height = 0.05;
+    cfg.initial_speed = 1.5;
+    cfg.pair_tangential_restitution = 1.0;
+    cfg.piston_tangential_restitution = 1.0;
+    cfg.lid_tangential_restitution = 1.0;
+    let (radius, g) = (0.5 * cfg.diameter, cfg.gravity);
+    let total = |e: &Engine| {
+        let f = e.frame();
+        let (mut translation, mut rotation) = (0.0, 0.0);
+        for k in 0..f.x.len() {
+            translation += 0.5 * (f.vx[k] * f.vx[k] + f.vz[k] * f.vz[k]) + g * f.z[k];
+            rotation += 0.5 * 0.5 * radius * radius * f.omega[k] * f.omega[k];
+        }
+        (translation + rotation, rotation)
+    };
+    let mut e = Engine::new(cfg).unwrap();
+    let (e0, r0) = total(&e);
+    assert_eq!(r0, 0.0);
+    let mut worst: f64 = 0.0;
+    while e.counters().collisions() < collisions() / 2 {
+        e.advance(f64::INFINITY, 100_000).unwrap();
+        worst = worst.max(((total(&e).0 - e0) / e0).abs());
+    }
+    eprintln!("relative energy drift {worst:e} with rotation");
+    assert!(worst < 1e-9, "relative energy drift {worst:e}");
+    assert!(total(&e).1 > 0.01 * e0, "no energy went into rotation");
+}
