@@ -129,7 +129,7 @@ def _pressure_panels(ctx: Context, tables: Sequence[tuple[str, pd.DataFrame]], s
             g = done[done[colour_by] == k].sort_values("system.layers")
             ax.errorbar(g["system.layers"], g["lid_pressure"], yerr=g["lid_pressure_err"],
                         color=colours[k], marker="o", ms=2.5, lw=1, capsize=0,
-                        label=label.format(k))
+                        label=label(k) if callable(label) else label.format(k))
         ax.set_xlabel("layers $n$")
         ax.set_ylabel("lid pressure $P$ [N/m]")
         if logy:
@@ -721,7 +721,7 @@ def draw_tc(ctx: Context) -> None:
 # ----- Sec. III C studies ----------------------------------------------------------------------
 
 
-def _by_frequency_panels(ctx: Context, table: pd.DataFrame, key: str, label: str, stem: str,
+def _by_frequency_panels(ctx: Context, table: pd.DataFrame, key: str, label: Any, stem: str,
                          title: str, logy: bool = False) -> None:
     freqs = sorted(_done(table)["piston.frequency"].unique())
     panels = [(f"f = {f:g} Hz", table[table["piston.frequency"] == f]) for f in freqs]
@@ -730,9 +730,11 @@ def _by_frequency_panels(ctx: Context, table: pd.DataFrame, key: str, label: str
 
 def draw_gap(ctx: Context) -> None:
     table = ctx.tables["gap"]
-    _by_frequency_panels(ctx, table, "boundary.lid_gap", "h − h0 = {:.3f} m", "gap",
+    _by_frequency_panels(ctx, table, "boundary.lid_gap", lambda g: f"h − h0 = {1e3 * g:g} mm",
+                         "gap",
                          "Lid gap: P(n) for h − h0 = 5 … 50 mm, r(v)")
-    m = an.pressure_maxima(table, by=("piston.frequency", "boundary.lid_gap"))
+    # As for Fig. 2: the maximum near n = 1, below the resonance region n >= 4.
+    m = an.pressure_maxima(table, by=("piston.frequency", "boundary.lid_gap"), n_upto=4.0)
     _table_out(ctx, m, "gap-maxima")
     notes, shifts, lowers = [], [], []
     for f, g in m.groupby("piston.frequency"):
@@ -744,7 +746,7 @@ def draw_gap(ctx: Context) -> None:
             f"{1e3 * gap:g} mm → n = {n:g}, P = {p:.3g}"
             for gap, n, p in zip(g["boundary.lid_gap"], g["n_max"], g["p_max"])))
     ctx.claim("a larger gap moves the maximum of P(n) to smaller n and lowers it "
-              "(10 … 50 mm)", "; ".join(notes),
+              "(10 … 50 mm)", "maximum over n ≤ 4: " + "; ".join(notes),
               "agrees" if all(shifts) and all(lowers) else
               ("partly" if any(shifts) or any(lowers) else "disagrees"), key="gap.shift",
               note=f"n_max non-increasing with the gap at {sum(shifts)} of {len(shifts)} f; "
@@ -758,8 +760,8 @@ def draw_gap(ctx: Context) -> None:
                                                           five["n_max"], five["drop_after"])),
                   "agrees" if gone.all() else ("partly" if gone.any() else "disagrees"),
                   key="gap.5mm",
-                  note="criterion: the largest P is at an end of the n grid, or P at the "
-                       "largest n is within 10 % of it")
+                  note="criterion: over n ≤ 4, the largest P is at an end of the n grid, or "
+                       "P at n = 4 is within 10 % of it")
 
 
 def _slope_large_n(done: pd.DataFrame, n_from: float = 2.0) -> float:
@@ -806,7 +808,7 @@ def draw_rough(ctx: Context) -> None:
 
 def draw_width(ctx: Context) -> None:
     table = ctx.tables["width"]
-    _by_frequency_panels(ctx, table, "system.width", "L = {:g} m", "width",
+    _by_frequency_panels(ctx, table, "system.width", lambda w: f"L = {100 * w:g} cm", "width",
                          "Box width: P(n) for L = 10, 20, 40 cm, r(v)")
     done = _done(table)
     ref = done[np.isclose(done["system.width"], 0.20)]
