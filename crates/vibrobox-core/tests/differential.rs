@@ -10,8 +10,10 @@
 //!     different bookkeeping events (cell crossings exist only with the grid, stale pairs come
 //!     at other times), so the comparison is on the physical events (`trace()`: pair, lid and
 //!     piston collisions) and on the disk states after the same number of them. Measured on
-//!     this engine, the traces agree for at least 3 × 10⁶ collisions in every system below; the
-//!     test checks 10⁵ (5 × 10³ in debug builds, where the O(N²) twin is slow).
+//!     this engine, the traces agree bit for bit, with no end in sight: for 3 × 10⁶ collisions
+//!     in the bed, the walls and the elastic gas, 10⁶ for rough disks and the weightless piston,
+//!     3 × 10⁵ for the dense inelastic gas (which by then has cooled by ten decades and runs
+//!     slowly). The test checks 10⁵ (5 × 10³ in debug builds, where the O(N²) twin is slow).
 
 use vibrobox_core::{BoundaryZ, Disk, Engine, EngineConfig, EventKind, Neighbours, ReferenceHeap, Restitution};
 
