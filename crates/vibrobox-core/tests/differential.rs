@@ -12,7 +12,7 @@
 //!     piston collisions) and on the disk states after the same number of them. Measured on
 //!     this engine, the traces agree bit for bit, with no end in sight: for 3 × 10⁶ collisions
 //!     in the bed, the walls and the elastic gas, 10⁶ for rough disks and the weightless piston,
-//!     3 × 10⁵ for the dense inelastic gas (which by then has cooled by ten decades and runs
+//!     3 × 10⁵ for the dense inelastic gas (which by then has cooled by many decades and runs
 //!     slowly). The test checks 10⁵ (5 × 10³ in debug builds, where the O(N²) twin is slow).
 
 use vibrobox_core::{BoundaryZ, Disk, Engine, EngineConfig, EventKind, Neighbours, ReferenceHeap, Restitution};
