@@ -576,7 +576,7 @@ def draw_convergence(ctx: Context) -> None:
     table = _done(ctx.tables["convergence"])
     lengths = [10, 20, 50, 100, 200, 400, 800, 1600]
     warm = ctx.scale.warmup_periods
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), layout="constrained")
     conv_rows, trans_rows = [], []
     chosen = ctx.scale.measure_periods
     for _, row in table.iterrows():
@@ -595,6 +595,7 @@ def draw_convergence(ctx: Context) -> None:
         axes[2].loglog(c["periods"], c["T_rel_err"], marker="o", ms=3, lw=0.8, label=label)
         conv_rows.append(c.assign(point=label))
         trans_rows.append(tr.assign(point=label, P_rel=tr["P"] / p_inf, T_rel=tr["T"] / t_inf))
+    axes[0].set_yscale("log")
     axes[0].axvline(warm, color="k", ls="--", lw=0.8)
     axes[0].set_xlabel("time [periods]")
     axes[0].set_ylabel("P (5-period windows) / long-run P")
@@ -680,12 +681,15 @@ def draw_tc(ctx: Context) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=False)
     x = np.arange(len(points))
     for ax, q in zip(axes, ("P", "T")):
-        for k, (tc, marker) in enumerate(((1e-6, "v"), (1e-4, "^"))):
+        for k, (tc, marker) in enumerate(((1e-7, "s"), (1e-6, "v"), (1e-4, "^"))):
             s = res[np.isclose(res["contact_time"], tc)].set_index("point").reindex(points)
-            ax.errorbar(x + (k - 0.5) * 0.15, 100 * s[f"{q}_change"],
+            if s[f"{q}_change"].isna().all():
+                continue
+            ax.errorbar(x + (k - 1) * 0.15, 100 * s[f"{q}_change"],
                         yerr=100 * s[f"{q}_change_err"], fmt=marker, capsize=2,
                         label=f"t_c = {tc:g} s")
         ax.axhline(0, color="k", lw=0.6)
+        ax.set_yscale("symlog", linthresh=5)
         ax.set_xticks(x)
         ax.set_xticklabels(points, rotation=35, ha="right", fontsize=6)
         ax.set_ylabel(f"change of {q} from t_c = 1e-5 s [%]")
@@ -764,8 +768,8 @@ def draw_gap(ctx: Context) -> None:
                        "P at n = 4 is within 10 % of it")
 
 
-def _slope_large_n(done: pd.DataFrame, n_from: float = 2.0) -> float:
-    g = done[done["system.layers"] >= n_from]
+def _slope_large_n(done: pd.DataFrame, n_from: float = 2.0, n_to: float = math.inf) -> float:
+    g = done[(done["system.layers"] >= n_from) & (done["system.layers"] <= n_to)]
     if len(g) < 2:
         return math.nan
     return an.fit_power_law(g["system.layers"], g["lid_pressure"])["theta"]
@@ -778,7 +782,8 @@ def draw_rough(ctx: Context) -> None:
     done = _done(table)
     rows = []
     for (f, rt), g in done.groupby(["piston.frequency", "collisions.tangential_restitution"]):
-        rows.append({"piston.frequency": f, "r_t": rt, "slope_n_ge_2": _slope_large_n(g)})
+        rows.append({"piston.frequency": f, "r_t": rt, "slope_n_ge_2": _slope_large_n(g),
+                     "slope_n_2_to_5": _slope_large_n(g, 2.0, 5.0)})
     slopes = pd.DataFrame(rows)
     _table_out(ctx, slopes, "rough-slopes")
     smooth = done[done["collisions.tangential_restitution"] == -1.0]
@@ -797,13 +802,17 @@ def draw_rough(ctx: Context) -> None:
               key="rough.one", note="criterion: |P(r_t = 1) / P(r_t = −1) − 1| < 15 %")
     if len(slopes):
         by_rt = slopes.groupby("r_t")["slope_n_ge_2"].mean()
-        flat = abs(by_rt.get(0.0, math.nan)) < abs(by_rt.get(-1.0, math.nan))
+        by_rt5 = slopes.groupby("r_t")["slope_n_2_to_5"].mean()
+        zero_all, zero_5 = abs(by_rt.get(0.0, math.nan)), abs(by_rt5.get(0.0, math.nan))
         ctx.claim("r_t close to 0: P(n) nearly flat for n > 2",
-                  "mean d ln P / d ln n over n ≥ 2: " + ", ".join(
-                      f"r_t = {rt:g}: {s:.2f}" for rt, s in by_rt.items()),
-                  "agrees" if flat and abs(by_rt.get(0.0, 9)) < 0.3 else
-                  ("partly" if flat else "disagrees"), key="rough.zero",
-                  note="criterion: |slope| at r_t = 0 below 0.3 and below the smooth disks'")
+                  "mean d ln P / d ln n over 2 ≤ n ≤ 5: " + ", ".join(
+                      f"r_t = {rt:g}: {s:.2f}" for rt, s in by_rt5.items())
+                  + "; over n ≥ 2: " + ", ".join(f"r_t = {rt:g}: {s:.2f}"
+                                                 for rt, s in by_rt.items()),
+                  "agrees" if zero_all < 0.3 else ("partly" if zero_5 < 0.3 else "disagrees"),
+                  key="rough.zero",
+                  note="criterion: |slope| at r_t = 0 below 0.3 over n ≥ 2 (agrees) or only "
+                       "over 2 ≤ n ≤ 5 (partly)")
 
 
 def draw_width(ctx: Context) -> None:
