@@ -48,9 +48,9 @@ from vibrobox.config import Config
 PYDANTIC_WORDS = ("validation error", "pydantic", "errors.pydantic.dev", "Input should be",
                   "For further information", "[type=", "model_type", "Field required")
 
-#: What a problem that concerns no single key says.
+#: What a problem that concerns no single key says (the last: a --set that is not key=value).
 WHOLE_FILE = ("not valid TOML", "a config must be a table", "not UTF-8", "is not a dotted key",
-              "unknown key ''")
+              "unknown key ''", "expected section.key=value")
 
 #: Keys of a config and the tables that hold them (docs/config.md).
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
