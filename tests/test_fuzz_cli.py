@@ -333,7 +333,7 @@ def test_subprocess_occupied_directory(tmp_path: Path) -> None:
 def test_overriding_a_table_then_a_key_in_it_exits_2(tmp_path: Path) -> None:
     proc = run_cli("run", "--out", str(tmp_path / "o"), "--set", "system=3",
                    "--set", "system.layers=2")
-    # Today: "AttributeError: 'int' object has no attribute 'setdefault'", exit 1.
+    # Today: "AttributeError: 'int' object has no attribute 'pop'", exit 1.
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
 
 

@@ -441,9 +441,9 @@ def test_deeply_nested_toml_is_a_config_error(text: str) -> None:
 @pytest.mark.parametrize("overrides", [{"collisions": None, "collisions.law": "constant"},
                                        {"system": 3, "system.layers": 2}])
 def test_override_of_a_table_then_of_a_key_in_it(overrides: dict[str, Any]) -> None:
-    # with_overrides walks into the value it has just set: AttributeError ('NoneType' / 'int'
-    # object has no attribute 'setdefault') or TypeError escapes, and on the command line
-    # (--set system=3 --set system.layers=2) a traceback.
+    # with_overrides walks into the value it has just set: "TypeError: 'NoneType' object does
+    # not support item assignment", "AttributeError: 'int' object has no attribute 'pop'"
+    # escape, and on the command line (--set system=3 --set system.layers=2) a traceback.
     with pytest.raises(vb.ConfigError):
         Config.default().with_overrides(overrides)
 
