@@ -52,15 +52,12 @@ impl CellGrid {
     /// A grid over [0, width) × [z_min, z_min + span_z) with cells of side ≥ `min_side`, for
     /// `particles` disks (none inserted yet).
     pub fn new(width: f64, z_min: f64, span_z: f64, min_side: f64, periodic_z: bool, particles: usize) -> Self {
-        let mut side = min_side * (1.0 + 1e-6);
+        let side = min_side * (1.0 + 1e-6);
         // A tall or wide box with few disks would need a huge grid of empty cells: cells larger
-        // than a diameter are still correct, so cap the count at a few per disk.
-        let max_cells = (8 * particles).max(1 << 16) as f64;
-        if (width / side) * (span_z / side) > max_cells {
-            side = (width * span_z / max_cells).sqrt();
-        }
-        let nx = ((width / side).floor() as usize).max(1);
-        let nz = ((span_z / side).floor() as usize).max(1);
+        // than a diameter (and not square) are still correct, so cap the count at a few per disk.
+        let max_cells = (8 * particles).max(1 << 16);
+        let nx = ((width / side).floor().min(max_cells as f64) as usize).max(1);
+        let nz = ((span_z / side).floor().min((max_cells / nx) as f64) as usize).max(1);
         CellGrid {
             nx,
             nz,

@@ -235,7 +235,8 @@ impl EngineConfig {
     pub fn memory_estimate(&self) -> (f64, f64, f64) {
         let n = self.particles as f64;
         let samples = (self.warmup_seconds + self.measure_seconds) / self.sample_interval + 1.0;
-        (400.0 * n + 1e6, 81.0 * samples, 40.0 * n * self.snapshot_times.len() as f64)
+        let profiles = 16.0 * (self.profile_bins * (self.phase_bins + 1)) as f64;
+        (400.0 * n + 1e6 + profiles, 81.0 * samples, 40.0 * n * self.snapshot_times.len() as f64)
     }
 
     /// True when the bottom of the box is a moving piston.
@@ -309,6 +310,13 @@ impl EngineConfig {
         }
         if self.phase_bins > 10_000 {
             return Err(Error::config("run.samples_per_period", self.phase_bins, "must be at most 10000"));
+        }
+        if self.phase_bins * self.profile_bins > 10_000_000 {
+            return Err(Error::config(
+                "output.profile_bins",
+                self.profile_bins,
+                &format!("times the {} phase bins (run.samples_per_period) must be at most 1e7", self.phase_bins),
+            ));
         }
         if self.blocks < 2 || self.blocks > 10_000 {
             return Err(Error::config("run.blocks", self.blocks, "must be in 2..=10000"));

@@ -48,6 +48,10 @@ const PISTON_SEGMENTS_PER_SEARCH: u32 = 8;
 /// Inertia factor of a uniform disk, I = q m (d/2)².
 const UNIFORM_DISK_Q: f64 = 0.5;
 const NO_PARTNER: u32 = u32::MAX;
+/// Disks start this many diameters above the floor or piston, never exactly on it: a disk at
+/// rest in contact with a floor it is pressed against is a contact no impulse can resolve, and
+/// the engine would meet it again and again at t = 0.
+const START_GAP: f64 = 1e-6;
 
 /// One disk's stored state, valid at its local time `t`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -162,6 +166,9 @@ pub enum EventKind {
     Sample,
     /// Snapshot of every disk.
     Snapshot,
+    /// Nothing will ever happen again (every disk at rest, no sample or snapshot left); the
+    /// clock does not move.
+    Nothing,
 }
 
 /// Event counts since t = 0.
@@ -207,6 +214,12 @@ pub struct Engine<C: Calendar = TournamentTree> {
     gravity: f64,
     width: f64,
     half_width: f64,
+    /// Fewer than 4 cells across in x (resp. z, when periodic): the 3 × 3 block of cells then
+    /// holds two images of a partner, and both are predicted.
+    narrow_x: bool,
+    narrow_z: bool,
+    /// Whether a pair that just collided may skip each other in their next predictions.
+    skip_partner: bool,
     /// Period in z when periodic.
     period_z: Option<f64>,
     /// Height at which a disk centre touches the lid.
@@ -228,7 +241,7 @@ pub struct Engine<C: Calendar = TournamentTree> {
     stamp: Vec<u64>,
     last_collision: Vec<f64>,
     slots: Vec<Slot>,
-    grid: Option<CellGrid>,
+    grid: CellGrid,
     /// Not stored in checkpoints: rebuilt exactly from the slots (its order depends only on
     /// the leaf times).
     #[serde(skip, default = "empty_calendar::<C>")]
@@ -263,12 +276,12 @@ impl<C: Calendar> Engine<C> {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(cfg.seed);
         let (region, z_min, span) = match cfg.boundary {
             BoundaryZ::PistonLid => (
-                Region { width: cfg.width, z_lo: -cfg.amplitude + radius, z_hi: cfg.height - radius, periodic_z: false, settle_down: cfg.gravity > 0.0 },
+                Region { width: cfg.width, z_lo: -cfg.amplitude + radius + start_gap(&cfg), z_hi: cfg.height - radius, periodic_z: false, settle_down: cfg.gravity > 0.0 },
                 -cfg.amplitude,
                 cfg.height + cfg.amplitude,
             ),
             BoundaryZ::Walls => (
-                Region { width: cfg.width, z_lo: radius, z_hi: cfg.height - radius, periodic_z: false, settle_down: cfg.gravity > 0.0 },
+                Region { width: cfg.width, z_lo: radius + start_gap(&cfg), z_hi: cfg.height - radius, periodic_z: false, settle_down: cfg.gravity > 0.0 },
                 0.0,
                 cfg.height,
             ),
@@ -289,15 +302,17 @@ impl<C: Calendar> Engine<C> {
             BoundaryZ::Periodic => Bottom::Open,
         };
         let periodic = cfg.boundary == BoundaryZ::Periodic;
-        let grid = match cfg.neighbours {
-            Neighbours::Cells => Some(CellGrid::new(cfg.width, z_min, span, cfg.diameter, periodic, n)),
-            Neighbours::AllPairs => None,
-        };
+        let all_pairs = cfg.neighbours == Neighbours::AllPairs;
+        // The twin is a grid of one cell: every disk is every disk's candidate, and the only
+        // "cell crossings" are through the periodic faces, where the disk is predicted again.
+        let cell = if all_pairs { cfg.width.max(span) * 2.0 } else { cfg.diameter };
+        let grid = CellGrid::new(cfg.width, z_min, span, cell, periodic, n);
         let rough = |beta: f64| Roughness { beta, q: UNIFORM_DISK_Q };
         let end = cfg.warmup_seconds + cfg.measure_seconds;
         let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
         let measure = Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cfg.width);
-        let mut snapshot_times = cfg.snapshot_times.clone();
+        // + 0.0 turns −0.0 into +0.0: the calendar orders times by their bits.
+        let mut snapshot_times: Vec<f64> = cfg.snapshot_times.iter().map(|t| t + 0.0).collect();
         snapshot_times.sort_by(f64::total_cmp);
         let mut e = Engine {
             n,
@@ -307,6 +322,9 @@ impl<C: Calendar> Engine<C> {
             gravity: cfg.gravity,
             width: cfg.width,
             half_width: 0.5 * cfg.width,
+            narrow_x: grid.nx < 4,
+            narrow_z: periodic && grid.nz < 4,
+            skip_partner: !all_pairs && grid.nx >= 4 && (!periodic || grid.nz >= 4),
             period_z: periodic.then_some(cfg.height),
             lid_contact: (!periodic).then_some(cfg.height - radius),
             bottom,
@@ -341,10 +359,8 @@ impl<C: Calendar> Engine<C> {
             trace: None,
             cfg,
         };
-        if let Some(g) = e.grid.as_mut() {
-            for (i, d) in e.disks.iter().enumerate() {
-                g.insert(i, g.locate(d.pos.x, d.pos.z));
-            }
+        for (i, d) in e.disks.iter().enumerate() {
+            e.grid.insert(i, e.grid.locate(d.pos.x, d.pos.z));
         }
         for i in 0..n {
             e.predict_all(i, NO_PARTNER as usize);
@@ -436,6 +452,9 @@ impl<C: Calendar> Engine<C> {
     /// Processes the earliest event and returns what it was.
     pub fn step(&mut self) -> Result<EventKind> {
         let (t, leaf) = self.calendar.earliest();
+        if t == f64::INFINITY {
+            return Ok(EventKind::Nothing);
+        }
         self.watchdog(t)?;
         self.now = t;
         self.counters.events += 1;
@@ -449,6 +468,7 @@ impl<C: Calendar> Engine<C> {
             EventKind::CellCrossing { i } => self.on_cell_crossing(i),
             EventKind::Sample => self.on_sample(),
             EventKind::Snapshot => self.on_snapshot(),
+            EventKind::Nothing => {}
         }
         Ok(kind)
     }
@@ -519,9 +539,12 @@ impl<C: Calendar> Engine<C> {
             }
             self.record(t, EventKind::PairCollision { i: i.min(j), j: i.max(j) });
         }
-        // The two just collided and are separating: neither is the other's next partner.
-        self.predict_all(i, j);
-        self.predict_all(j, i);
+        // The two just collided and are separating, so neither is the other's next partner —
+        // unless the box is so narrow (or the neighbour search so global) that another
+        // periodic image of the partner is near too.
+        let (si, sj) = if self.skip_partner { (j, i) } else { (NO_PARTNER as usize, NO_PARTNER as usize) };
+        self.predict_all(i, si);
+        self.predict_all(j, sj);
     }
 
     fn on_stale_pair(&mut self, i: usize) {
@@ -594,14 +617,14 @@ impl<C: Calendar> Engine<C> {
     fn on_cell_crossing(&mut self, i: usize) {
         self.counters.cell_crossings += 1;
         let dir = self.slots[i].cell_dir;
-        let grid = self.grid.as_mut().expect("cell crossings only exist with a grid");
+        let grid = &mut self.grid;
         grid.cross(i, dir);
         let c = grid.cell_of(i);
         // Keep the current candidate (even if stale: its stamp will tell), add the new cells.
         let (mut best_t, mut best_j) = (self.slots[i].pair_time, self.slots[i].partner);
         let mut improved = false;
         let a = self.disks[i];
-        let grid = self.grid.as_ref().expect("grid");
+        let grid = &self.grid;
         let (cells, nc) = grid.new_near_cells(c, dir);
         for &cell in &cells[..nc] {
             for j in grid.members(cell as usize) {
@@ -701,24 +724,11 @@ impl<C: Calendar> Engine<C> {
     fn predict_pair(&mut self, i: usize, skip: usize) {
         let (mut best_t, mut best_j) = (f64::INFINITY, NO_PARTNER);
         let a = self.disks[i];
-        match &self.grid {
-            Some(g) => {
-                let (cells, nc) = g.near_cells(g.cell_of(i));
-                for &c in &cells[..nc] {
-                    for j in g.members(c as usize) {
-                        if j != i && j != skip {
-                            if let Some(t) = self.pair_time_with(&a, j) {
-                                if t < best_t || (t == best_t && (j as u32) < best_j) {
-                                    best_t = t;
-                                    best_j = j as u32;
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            None => {
-                for j in (0..self.n).filter(|&j| j != i && j != skip) {
+        let g = &self.grid;
+        let (cells, nc) = g.near_cells(g.cell_of(i));
+        for &c in &cells[..nc] {
+            for j in g.members(c as usize) {
+                if j != i && j != skip {
                     if let Some(t) = self.pair_time_with(&a, j) {
                         if t < best_t || (t == best_t && (j as u32) < best_j) {
                             best_t = t;
@@ -745,7 +755,30 @@ impl<C: Calendar> Engine<C> {
         let tr = if b.t > a.t { b.t } else { a.t };
         let (pa, va) = a.at(tr, self.gravity);
         let (pb, vb) = b.at(tr, self.gravity);
-        toi_disk_disk(self.min_image(pa - pb), va - vb, self.sigma).map(|tau| tr + tau)
+        let (dr, dv) = (pa - pb, va - vb);
+        // The periodic image is the one nearest *now* (where the grid found the partner), not
+        // at tr, which may lie long before now. Gravity cancels in the relative motion.
+        let shift = self.image_shift(dr + (self.now - tr) * dv);
+        let d0 = dr - shift;
+        let mut t = toi_disk_disk(d0, dv, self.sigma);
+        // Where the 3 × 3 block of cells can hold more than one image of a partner — the twin's
+        // single cell, or a box fewer than four cells across — the neighbouring images are
+        // predicted too. Each disk stays in its cell (within one period) between its events,
+        // so the separation moves by less than two periods: images up to two away suffice.
+        if self.narrow_x || self.narrow_z {
+            let kx_max = if self.narrow_x { 2 } else { 0 };
+            let kz_max = if self.narrow_z { 2 } else { 0 };
+            let hz = self.period_z.unwrap_or(0.0);
+            for kx in -kx_max..=kx_max {
+                for kz in -kz_max..=kz_max {
+                    if (kx, kz) != (0, 0) {
+                        let image = Vec2::new(kx as f64 * self.width, kz as f64 * hz);
+                        t = earlier(t, toi_disk_disk(d0 + image, dv, self.sigma));
+                    }
+                }
+            }
+        }
+        t.map(|tau| tr + tau)
     }
 
     /// Next wall event of disk i, the piston search starting no earlier than `not_before`.
@@ -774,7 +807,7 @@ impl<C: Calendar> Engine<C> {
 
     /// Next cell crossing of disk i.
     fn predict_cell(&mut self, i: usize) {
-        let Some(grid) = &self.grid else { return };
+        let grid = &self.grid;
         // From the state now, not at the local time: under gravity a disk can leave a cell
         // through the face it came in by, and a root before now would be a crossing already made.
         let now = self.now;
@@ -824,22 +857,12 @@ impl<C: Calendar> Engine<C> {
     fn rebase(&mut self, i: usize, t: f64) {
         let d = &mut self.disks[i];
         let (mut p, v) = d.at(t, self.gravity);
-        match self.grid.as_mut() {
-            // The cell is kept right by the crossing events; only the periodic wraps they
-            // counted are taken out of the coordinates (x − k L is exact here: Sterbenz).
-            Some(g) => {
-                let (kx, kz) = g.take_images(i);
-                p.x -= kx as f64 * self.width;
-                if let Some(h) = self.period_z {
-                    p.z -= kz as f64 * h;
-                }
-            }
-            None => {
-                p.x = wrap(p.x, self.width);
-                if let Some(h) = self.period_z {
-                    p.z = wrap(p.z, h);
-                }
-            }
+        // The cell is kept right by the crossing events; only the periodic wraps they counted
+        // are taken out of the coordinates (x − k L is exact here: Sterbenz).
+        let (kx, kz) = self.grid.take_images(i);
+        p.x -= kx as f64 * self.width;
+        if let Some(h) = self.period_z {
+            p.z -= kz as f64 * h;
         }
         d.pos = p;
         d.vel = v;
@@ -863,18 +886,26 @@ impl<C: Calendar> Engine<C> {
         }
     }
 
-    /// Minimum-image separation (exact and antisymmetric: d(i, j) = −d(j, i) bit for bit).
+    /// The whole periods to take out of separation `d` to make it the minimum image (exact and
+    /// antisymmetric: the shift for −d is minus the shift for d, bit for bit).
     #[inline]
-    fn min_image(&self, mut d: Vec2) -> Vec2 {
+    fn image_shift(&self, d: Vec2) -> Vec2 {
+        let mut s = Vec2::ZERO;
         if d.x.abs() > self.half_width {
-            d.x -= self.width * (d.x / self.width).round();
+            s.x = self.width * (d.x / self.width).round();
         }
         if let Some(h) = self.period_z {
             if d.z.abs() > 0.5 * h {
-                d.z -= h * (d.z / h).round();
+                s.z = h * (d.z / h).round();
             }
         }
-        d
+        s
+    }
+
+    /// Minimum-image separation.
+    #[inline]
+    fn min_image(&self, d: Vec2) -> Vec2 {
+        d - self.image_shift(d)
     }
 
     // ----- outputs ----------------------------------------------------------------------------
@@ -964,7 +995,7 @@ impl<C: Calendar> Engine<C> {
             + self.stamp.capacity() * 8
             + self.last_collision.capacity() * 8
             + self.slots.capacity() * size_of::<Slot>()
-            + self.grid.as_ref().map_or(0, |g| g.memory_bytes())
+            + self.grid.memory_bytes()
             + self.calendar.memory_bytes()
             + self.measure.memory_bytes()
             + self.frames.iter().map(|f| f.x.capacity() * 40).sum::<usize>()
@@ -1032,7 +1063,8 @@ impl<C: Calendar> Engine<C> {
             }
         }
         // Cell membership.
-        if let Some(grid) = &self.grid {
+        {
+            let grid = &self.grid;
             let ctol = tol + 1e-12 * self.width;
             for (i, d) in self.disks.iter().enumerate() {
                 let (p, _) = d.at(t, self.gravity);
@@ -1067,6 +1099,22 @@ mod config_as_json {
 
 fn empty_calendar<C: Calendar>() -> C {
     C::with_leaves(0)
+}
+
+/// How far above the floor or piston the lowest disks start: START_GAP diameters, or less in a
+/// box with less room than that.
+fn start_gap(cfg: &EngineConfig) -> f64 {
+    (START_GAP * cfg.diameter).min(0.25 * (cfg.height - cfg.diameter)).max(0.0)
+}
+
+/// The earlier of two optional times.
+#[inline]
+fn earlier(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(if y < x { y } else { x }),
+        (x, None) => x,
+        (None, y) => y,
+    }
 }
 
 /// Wraps x into [0, l).

@@ -29,9 +29,16 @@ const RANDOM_INSERTION_LIMIT: f64 = 0.3;
 pub fn place_disks(n: usize, diameter: f64, region: Region, rng: &mut Xoshiro256PlusPlus) -> Result<Vec<Vec2>> {
     let area = region.width * (region.z_hi - region.z_lo + if region.periodic_z { 0.0 } else { diameter });
     let phi = n as f64 * std::f64::consts::PI * 0.25 * diameter * diameter / area;
-    let mut p = match (phi <= RANDOM_INSERTION_LIMIT).then(|| random_insertion(n, diameter, region, rng)).flatten() {
+    let random_first = phi <= RANDOM_INSERTION_LIMIT;
+    let placed = if random_first { random_insertion(n, diameter, region, rng) } else { None };
+    let mut p = match placed {
         Some(p) => p,
-        None => lattice(n, diameter, region, rng)?,
+        // Dense, or random insertion got stuck: the lattice; and if no lattice holds them (a box
+        // only a few diameters across), random insertion as a last try.
+        None => match lattice(n, diameter, region, rng) {
+            Ok(p) => p,
+            Err(e) => (!random_first).then(|| random_insertion(n, diameter, region, rng)).flatten().ok_or(e)?,
+        },
     };
     // Number the disks row by row: neighbours in space are then neighbours in memory, which
     // keeps the pair predictions in cache.
@@ -43,8 +50,10 @@ pub fn place_disks(n: usize, diameter: f64, region: Region, rng: &mut Xoshiro256
 fn random_insertion(n: usize, d: f64, reg: Region, rng: &mut Xoshiro256PlusPlus) -> Option<Vec<Vec2>> {
     // A coarse bucket grid keeps the overlap test local.
     let span = reg.z_hi - reg.z_lo;
-    let nx = ((reg.width / d).floor() as usize).max(1);
-    let nz = ((span / d).floor() as usize).max(1);
+    // Buckets of sides ≥ d, at most a few per disk however large the box.
+    let max_buckets = (8 * n).max(1 << 16);
+    let nx = ((reg.width / d).floor().min(max_buckets as f64) as usize).max(1);
+    let nz = ((span.max(d) / d).floor().min((max_buckets / nx) as f64) as usize).max(1);
     let (bw, bh) = (reg.width / nx as f64, span.max(d) / nz as f64);
     let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); nx * nz];
     let mut out = Vec::with_capacity(n);
@@ -101,18 +110,25 @@ fn lattice(n: usize, d: f64, reg: Region, rng: &mut Xoshiro256PlusPlus) -> Resul
     let span = reg.z_hi - reg.z_lo;
     let min_a = d * (1.0 + 1e-9);
     let max_cols = (reg.width / min_a).floor() as usize;
-    for cols in 1..=max_cols.max(1) {
+    for (cols, rows) in (1..=max_cols.max(1)).flat_map(|c| {
+        // Periodic in z, more rows than needed can tile the period where the fewest cannot.
+        let fewest = n.div_ceil(c);
+        let most = if reg.periodic_z { (span / (0.5 * min_a)).floor().max(fewest as f64) as usize } else { fewest };
+        (fewest..=most.min(fewest + 64)).map(move |r| (c, r))
+    }) {
         let a = reg.width / cols as f64;
         if a < min_a {
             break;
         }
-        let rows = n.div_ceil(cols);
-        let b = a * 0.75f64.sqrt();
+        // Rows shifted by a/2: neighbours in adjacent rows are √((a/2)² + b²) apart, rows two
+        // apart 2b, so the closest rows allowed are b = max(√(d² − a²/4), d/2). With a = d this
+        // is the triangular lattice; wider columns let the rows come closer (thin beds).
+        let b = (min_a * min_a - 0.25 * a * a).max(0.0).sqrt().max(0.5 * min_a);
         let fits = if reg.periodic_z {
             // Rows must tile the period; an odd row count breaks the alternating shift, then
-            // the rows at the seam need a full spacing a apart.
+            // the rows at the seam need a full spacing d apart.
             let spacing = span / rows as f64;
-            rows >= 1 && spacing >= b && (rows % 2 == 0 || spacing >= a || rows == 1 && span >= a)
+            rows >= 1 && spacing >= b && (rows % 2 == 0 || spacing >= min_a || rows == 1 && span >= min_a)
         } else {
             (rows as f64 - 1.0) * b <= span
         };

@@ -72,7 +72,7 @@ fn tree_calendar_matches_reference_heap() {
     for (name, cfg) in systems() {
         let mut tree = Engine::new(cfg.clone()).unwrap();
         let mut heap = Engine::<ReferenceHeap>::with_calendar(cfg).unwrap();
-        let mut kinds = [0u64; 8];
+        let mut kinds = [0u64; 9];
         for k in 0..EVENTS {
             let a = tree.step().unwrap_or_else(|e| panic!("{name}: tree engine failed at event {k}: {e}"));
             let b = heap.step().unwrap_or_else(|e| panic!("{name}: heap engine failed at event {k}: {e}"));
@@ -102,6 +102,7 @@ fn kind_index(k: EventKind) -> usize {
         EventKind::CellCrossing { .. } => 5,
         EventKind::Sample => 6,
         EventKind::Snapshot => 7,
+        EventKind::Nothing => 8,
     }
 }
 
@@ -133,8 +134,8 @@ fn cell_grid_matches_all_pairs() {
         same_disks(cells.disks(), all.disks()).unwrap_or_else(|e| panic!("{name}: {e}"));
         let (ca, cb) = (cells.counters(), all.counters());
         assert_eq!(ca.collisions(), cb.collisions(), "{name}");
-        assert_eq!(cb.cell_crossings, 0, "{name}: the O(N²) twin has no grid");
-        assert!(ca.cell_crossings > 0, "{name}: the grid was not exercised");
+        // The twin's single cell is crossed only at the periodic faces.
+        assert!(ca.cell_crossings > cb.cell_crossings, "{name}: the grid was not exercised");
         // Every kind of physical event the system has appears in the compared stretch.
         let lids = a.iter().filter(|(_, k)| matches!(k, EventKind::LidCollision { .. })).count();
         let pistons = a.iter().filter(|(_, k)| matches!(k, EventKind::PistonCollision { .. })).count();

@@ -29,8 +29,8 @@
 //! back; a panic is caught and reported with it). More cases:
 //! `VIBROBOX_FUZZ_CASES=5000 cargo test --release --test fuzz_engine`.
 //!
-//! Engine bugs found by these properties, each with a minimal reproduction below (ignored
-//! until fixed):
+//! Engine bugs found by these properties, each kept as a minimal reproduction below (all
+//! fixed; the tests now guard against their return):
 //! - A: pair predictions choose the periodic image of the partner at the later of the two
 //!   disks' local times, which may lie long before now; disks that have since moved so that
 //!   the other image is the near one are predicted never to meet, and pass through each other
@@ -491,7 +491,6 @@ proptest! {
     #![proptest_config(config(512))]
 
     #[test]
-    #[ignore = "engine bug A: collisions across the periodic x face are missed (pair image chosen at the older local time); see two_disks_in_a_narrow_ring_do_not_overlap"]
     fn random_small_configs_keep_every_invariant(cfg in small_config()) {
         check_run(&cfg, false)?;
     }
@@ -509,13 +508,21 @@ proptest! {
         prop_assert_ne!(check_run(&cfg, false)?, Outcome::Overlap);
     }
 
+    /// In a box at least four diameters across and four deep (room for a lattice), the disks
+    /// must be placed. In narrower boxes, whether N disks fit is a packing problem the area
+    /// fraction does not decide (three disks in a ring exactly 3 d round only touch): there the
+    /// placement may refuse, but only by naming `system.particles`.
     #[test]
-    #[ignore = "engine bug B: the placement refuses valid configs above area fraction 0.3; see thin_bed_of_two_rows_is_placed"]
     fn denser_small_configs_are_placed(cfg in config_in(geometry(2usize..=60, 0.3..=0.5))) {
         cfg.validate().map_err(|e| TestCaseError::fail(format!("the generator made an invalid config ({e}): {}", json(&cfg))))?;
+        let depth = cfg.height - if cfg.boundary == BoundaryZ::Periodic { 0.0 } else { cfg.diameter };
+        let roomy = cfg.width >= 4.0 * cfg.diameter && depth >= 4.0 * cfg.diameter;
         guarded(&cfg, || {
-            let e = Engine::new(cfg.clone()).map_err(|e| TestCaseError::fail(format!("{e}\nconfig: {}", json(&cfg))))?;
-            e.check().map_err(|e| TestCaseError::fail(format!("initial state: {e}\nconfig: {}", json(&cfg))))
+            match Engine::new(cfg.clone()) {
+                Ok(e) => e.check().map_err(|e| TestCaseError::fail(format!("initial state: {e}\nconfig: {}", json(&cfg)))),
+                Err(Error::Config { key, .. }) if !roomy && key == "system.particles" => Ok(()),
+                Err(e) => Err(TestCaseError::fail(format!("{e}\nconfig: {}", json(&cfg)))),
+            }
         })?;
     }
 }
@@ -629,7 +636,6 @@ fn narrow_ring() -> EngineConfig {
 }
 
 #[test]
-#[ignore = "engine bug A: two disks pass through each other across the periodic x face"]
 fn two_disks_in_a_narrow_ring_do_not_overlap() {
     for neighbours in [Neighbours::Cells, Neighbours::AllPairs] {
         let cfg = EngineConfig { neighbours, ..narrow_ring() };
@@ -650,7 +656,6 @@ fn two_disks_in_a_narrow_ring_do_not_overlap() {
 /// fit in the box at rest". From the TOML side: `system.particles = 29`, `system.width =
 /// 0.0567`, `boundary.height = 0.0034`, `piston.amplitude = 0` and run lengths in seconds.
 #[test]
-#[ignore = "engine bug B: Engine::new refuses a valid config with ample room (area fraction 0.47)"]
 fn thin_bed_of_two_rows_is_placed() {
     let cfg = EngineConfig {
         particles: 29,
@@ -670,7 +675,6 @@ fn thin_bed_of_two_rows_is_placed() {
 /// `PistonCollision { i: 0 }` at t = 0 with no impact, again and again, until the watchdog
 /// reports "simulation stalled at t = 0 s" (with the TC model on: contact_time = 1e-5).
 #[test]
-#[ignore = "engine bug C: a bed starting at rest on a static floor stalls at t = 0"]
 fn bed_at_rest_on_a_static_floor_runs() {
     let cfg = EngineConfig {
         particles: 40,
@@ -697,7 +701,6 @@ fn bed_at_rest_on_a_static_floor_runs() {
 /// collision with partner u32::MAX ("index out of bounds: the len is 1 but the index is
 /// 4294967295", engine.rs `event_of`). `advance` guards against it, `step()` does not.
 #[test]
-#[ignore = "engine bug D: step() panics when nothing is left to happen"]
 fn step_with_nothing_left_to_happen_returns() {
     let cfg = EngineConfig { particles: 1, initial_speed: 0.0, ..EngineConfig::elastic_periodic(1, 0.05) };
     let mut e = Engine::new(cfg).unwrap();
@@ -718,7 +721,6 @@ fn step_with_nothing_left_to_happen_returns() {
 /// 10³ m it quietly takes 1.2 GB. A tiny diameter (1e-300: "index out of bounds" in init.rs)
 /// or a huge piston amplitude do the same.
 #[test]
-#[ignore = "engine bug E: the placement's bucket grid grows with the box, uncapped"]
 fn tall_box_with_one_disk_is_built() {
     for (height, diameter, amplitude) in [(1e300, 0.002, 0.0), (0.1, 1e-300, 0.0), (0.1, 0.002, 1e168)] {
         let cfg = EngineConfig { particles: 1, height, diameter, amplitude, ..EngineConfig::paper_bed(1.0) };
@@ -728,14 +730,17 @@ fn tall_box_with_one_disk_is_built() {
     }
 }
 
-/// `run.samples_per_period` = 10⁴ and `output.profile_bins` = 10⁵ are each allowed, and
-/// together they make the phase-resolved profiles 2 × 10⁹ f64, 16 GB (allocated zeroed, so
-/// the memory is taken when the bins are written and read). The engine reports it itself.
+/// Bug F (fixed): `run.samples_per_period` = 10⁴ and `output.profile_bins` = 10⁵ were each
+/// allowed, and together made the phase-resolved profiles 2 × 10⁹ f64, 16 GB. Expected: the
+/// product is refused by name, and the largest allowed product builds in modest memory.
 #[test]
-#[ignore = "engine bug F: the allowed phase_bins × profile_bins take 16 GB"]
 fn finest_phase_profiles_fit_in_memory() {
     let cfg = EngineConfig { phase_bins: 10_000, profile_bins: 100_000, ..EngineConfig::paper_bed(1.0) };
-    cfg.validate().unwrap();
+    match cfg.validate() {
+        Err(Error::Config { key, .. }) => assert_eq!(key, "output.profile_bins"),
+        other => panic!("expected a refusal naming output.profile_bins, got {other:?}"),
+    }
+    let cfg = EngineConfig { phase_bins: 10_000, profile_bins: 1_000, ..EngineConfig::paper_bed(1.0) };
     let e = Engine::new(cfg).unwrap();
     assert!(e.memory_bytes() < 1 << 30, "{} bytes", e.memory_bytes());
 }
@@ -746,7 +751,6 @@ fn finest_phase_profiles_fit_in_memory() {
 /// engine.rs `event_of`), and `advance(end, n)` jumps straight to the end without processing a
 /// single event (no samples, no collisions).
 #[test]
-#[ignore = "engine bug G: a snapshot time of -0.0 corrupts the calendar"]
 fn snapshot_at_negative_zero_is_taken() {
     let cfg = EngineConfig { particles: 1, snapshot_times: vec![-0.0], ..EngineConfig::elastic_periodic(1, 0.05) };
     cfg.validate().unwrap();
