@@ -15,7 +15,7 @@ The CLI runs in process (typer's CliRunner) with the compiled engine; runs are k
 overrides appended after the random ones (at most 50 disks, 0.05 s of warm-up and 0.1 s of
 measurement). A few cases run ``python -m vibrobox`` in a subprocess, to see what a user sees.
 
-Bugs found here have reproductions at the end, ``xfail(strict=True)`` until fixed (P3, P4, P5
+Bugs found here have reproductions at the end, kept as regression tests now fixed (P3, P4, P5
 and engine bug E, described in tests/test_fuzz_config.py); the properties leave those inputs
 to them.
 """
@@ -328,8 +328,6 @@ def test_subprocess_occupied_directory(tmp_path: Path) -> None:
 # ----- reproductions of the bugs found -------------------------------------------------------------
 
 
-@pytest.mark.xfail(strict=True, reason="config bug P4: a traceback for --set system=3 "
-                                       "--set system.layers=2")
 def test_overriding_a_table_then_a_key_in_it_exits_2(tmp_path: Path) -> None:
     proc = run_cli("run", "--out", str(tmp_path / "o"), "--set", "system=3",
                    "--set", "system.layers=2")
@@ -337,14 +335,12 @@ def test_overriding_a_table_then_a_key_in_it_exits_2(tmp_path: Path) -> None:
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="config bug P5: a traceback for system.diameter=1e-320")
 def test_a_subnormal_diameter_exits_2(tmp_path: Path) -> None:
     proc = run_cli("run", "--out", str(tmp_path / "o"), "--set", "system.diameter=1e-320")
     # Today: "OverflowError: cannot convert float infinity to integer", exit 1.
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="config bug P3: a traceback for a deeply nested file")
 def test_a_deeply_nested_config_file_exits_2(tmp_path: Path) -> None:
     bad = tmp_path / "deep.toml"
     bad.write_text("a = " + "[" * 600 + "]" * 600 + "\n")
@@ -353,7 +349,6 @@ def test_a_deeply_nested_config_file_exits_2(tmp_path: Path) -> None:
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="engine bug E: a valid tall box exits 1 (internal error)")
 def test_a_tall_box_is_not_an_internal_error(tmp_path: Path) -> None:
     proc = run_cli("run", "--out", str(tmp_path / "o"), "--quiet", "--set",
                    "boundary.lid_gap=1e300", "--set", "system.particles=5",

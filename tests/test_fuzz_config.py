@@ -9,7 +9,7 @@ engine accepts (checked for N <= 300, so that it stays quick) and that survives 
 ``to_toml()`` round trip.
 
 Config-loader bugs found here have deterministic reproductions at the end, marked
-``xfail(strict=True)`` until fixed; the properties leave those inputs to them:
+kept as regression tests now that they are fixed; the properties leave those inputs to them:
 
 - P1: ``system.layers`` (or ``width`` / ``diameter``) may give N beyond the 2e8 that
   ``system.particles`` allows; the engine then refuses it under a key the user never wrote, or
@@ -82,8 +82,10 @@ def check_error(exc: vb.ConfigError) -> None:
     text leaks."""
     text = str(exc)
     assert text, "an empty error message"
+    keys = " ".join(key for key, _ in exc.problems)
     for word in PYDANTIC_WORDS:
-        assert word not in text, f"pydantic text {word!r} in: {text}"
+        # A user's own key may happen to be such a word ('boundary.model_type'): naming it is right.
+        assert word not in text or word in keys, f"pydantic text {word!r} in: {text}"
     assert exc.problems, text
     for key, message in exc.problems:
         assert message in text
@@ -404,7 +406,6 @@ def test_plausible_overrides_give_configs_the_engine_takes(overrides: dict[str, 
 
 
 @requires_core
-@pytest.mark.xfail(strict=True, reason="config bug P1: system.layers may give N > 2e8")
 @pytest.mark.parametrize("overrides", [{"system.layers": 1e7}, {"system.layers": 1e300},
                                        {"system.diameter": 1e-300}])
 def test_layers_giving_too_many_disks_are_refused_by_name(overrides: dict[str, Any]) -> None:
@@ -417,7 +418,6 @@ def test_layers_giving_too_many_disks_are_refused_by_name(overrides: dict[str, A
 
 
 @requires_core
-@pytest.mark.xfail(strict=True, reason="config bug P2: run.watchdog_events has no upper bound")
 def test_huge_watchdog_events_are_refused_by_name() -> None:
     # Accepted by the config; the engine then says "engine config = (JSON): invalid type:
     # floating point `1.8446744073709552e+19`, expected u64".
@@ -426,7 +426,6 @@ def test_huge_watchdog_events_are_refused_by_name() -> None:
     assert info.value.keys == ["run.watchdog_events"]
 
 
-@pytest.mark.xfail(strict=True, reason="config bug P3: deep nesting raises RecursionError")
 @pytest.mark.parametrize("text", ["a = " + "[" * 600 + "]" * 600,
                                   "a = " + "{b = " * 600 + "1" + "}" * 600,
                                   "[system]\nlayers = " + "[" * 450 + "]" * 450])
@@ -437,7 +436,6 @@ def test_deeply_nested_toml_is_a_config_error(text: str) -> None:
         Config.from_toml_str(text)
 
 
-@pytest.mark.xfail(strict=True, reason="config bug P4: overriding a table, then a key in it")
 @pytest.mark.parametrize("overrides", [{"collisions": None, "collisions.law": "constant"},
                                        {"system": 3, "system.layers": 2}])
 def test_override_of_a_table_then_of_a_key_in_it(overrides: dict[str, Any]) -> None:
@@ -448,7 +446,6 @@ def test_override_of_a_table_then_of_a_key_in_it(overrides: dict[str, Any]) -> N
         Config.default().with_overrides(overrides)
 
 
-@pytest.mark.xfail(strict=True, reason="config bug P5: N = layers * width / d overflows")
 @pytest.mark.parametrize("overrides", [{"system.diameter": 1e-320},
                                        {"system.layers": 1e300, "system.width": 1e300}])
 def test_overflowing_disk_count_is_a_config_error(overrides: dict[str, Any]) -> None:
@@ -458,7 +455,6 @@ def test_overflowing_disk_count_is_a_config_error(overrides: dict[str, Any]) -> 
 
 
 @requires_core
-@pytest.mark.xfail(strict=True, reason="engine bug E: tall boxes overflow the placement grid")
 def test_a_tall_valid_box_is_built() -> None:
     cfg = Config.default().with_overrides({"boundary.lid_gap": 1e300})
     vb.Simulation(cfg)  # EngineError: internal error in vibrobox-core: capacity overflow

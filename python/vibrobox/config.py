@@ -121,7 +121,7 @@ class SystemConfig(_Table):
 
     layers: float | None = _num(None, "number of layers n = N d / L (default 2.0)", gt=0)
     particles: int | None = _num(None, "number of disks N (exclusive with layers)", ge=1,
-                                  le=200_000_000)
+                                  le=200_000_000)  # = _MAX_PARTICLES
     diameter: float = _num(0.002, "disk diameter d [m]", gt=0)
     mass: float = _num(3e-5, "disk mass m [kg]", gt=0)
     width: float = _num(0.20, "box width L, periodic in x [m]", gt=0)
@@ -305,7 +305,12 @@ class Config(_Table):
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"{source}: not valid TOML: {exc}") from None
-        return cls.from_dict(data)
+        except RecursionError:
+            raise ConfigError(f"{source}: not a usable config: nested too deeply") from None
+        try:
+            return cls.from_dict(data)
+        except RecursionError:
+            raise ConfigError(f"{source}: not a usable config: nested too deeply") from None
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Config:
@@ -511,6 +516,9 @@ def _law(table: CollisionsConfig, override: LawOverride | None) -> tuple[dict[st
     return form, get("tangential_restitution")
 
 
+_MAX_PARTICLES = 200_000_000
+
+
 def _round_half_up(x: float) -> int:
     return int(math.floor(x + 0.5))
 
@@ -523,6 +531,9 @@ def _resolve(cfg: Config) -> Resolved:
     s, b, p, run = cfg.system, cfg.boundary, cfg.piston, cfg.run
     for section, first, second in _EXCLUSIVE:
         _exclusive(getattr(cfg, section), section, first, second)
+    if run.watchdog_events > 2**63:
+        # The engine counts events in 64 bits.
+        raise _problem("run.watchdog_events", run.watchdog_events, "must be at most 2^63")
 
     # Disks.
     if s.particles is not None:
@@ -532,7 +543,12 @@ def _resolve(cfg: Config) -> Resolved:
     else:
         layers = s.layers if s.layers is not None else _DEFAULT_LAYERS
         n_key, n_value = "system.layers", layers
-        particles = _round_half_up(layers * s.width / s.diameter)
+        count = layers * s.width / s.diameter
+        if not math.isfinite(count) or count > _MAX_PARTICLES:
+            raise _problem(n_key, layers,
+                           f"gives N = layers * width / diameter = {count:.3g} disks; "
+                           f"at most {_MAX_PARTICLES:.0e} are allowed")
+        particles = _round_half_up(count)
         if particles < 1:
             raise _problem(n_key, layers,
                            f"gives N = round(layers * width / diameter) = {particles} disks; "
@@ -794,8 +810,17 @@ def _check_dotted(dotted: str) -> list[str]:
 def _set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
     parts = _check_dotted(dotted)
     node = data
-    for part in parts[:-1]:
-        node = node.setdefault(part, {})
+    for depth, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if not isinstance(child, dict):
+            # The key names a table that an earlier override made a plain value.
+            if part in node:
+                where = ".".join(parts[:depth + 1])
+                message = (f"{where} = {child!r}: is a table of the config; cannot also set "
+                           f"{dotted}")
+                raise ConfigError(message, [(where, message)])
+            child = node[part] = {}
+        node = child
     leaf = parts[-1]
     section = ".".join(parts[:-1])
     for table, first, second in _EXCLUSIVE:
