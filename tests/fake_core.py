@@ -143,6 +143,20 @@ class Engine:
     def memory_bytes(self) -> int:
         return 200 * self.cfg["particles"]
 
+    def save_checkpoint(self) -> bytes:
+        """The stand-in's whole state (pickled; the real engine writes its own format)."""
+        import pickle
+
+        return pickle.dumps(self.__dict__)
+
+    @staticmethod
+    def load_checkpoint(data: bytes) -> Engine:
+        import pickle
+
+        engine = Engine.__new__(Engine)
+        engine.__dict__.update(pickle.loads(data))
+        return engine
+
 
 def module() -> types.ModuleType:
     """This module, fresh: class attributes reset."""

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import contextlib
 import json
+import signal
 import sys
+import time
 import traceback
 from pathlib import Path
 from typing import Annotated, Any
@@ -156,8 +158,10 @@ def run(
                        show_default=False),
     ] = None,
     out: Annotated[
-        Path, typer.Option("--out", "-o", help="Output directory (must not exist or be empty).")
-    ] = ...,  # type: ignore[assignment]
+        Path | None,
+        typer.Option("--out", "-o", help="Output directory (must not exist or be empty).",
+                     show_default=False),
+    ] = None,
     set_: Annotated[
         list[str] | None,
         typer.Option("--set", "-s", help="Override a config key: section.key=value (the value "
@@ -167,6 +171,24 @@ def run(
     force: Annotated[
         bool, typer.Option("--force", help="Replace a non-empty output directory.")
     ] = False,
+    checkpoint_every: Annotated[
+        float | None,
+        typer.Option("--checkpoint-every", help="Write a checkpoint into the output directory "
+                                                "every this many seconds of wall time.",
+                     show_default=False, min=0.0),
+    ] = None,
+    resume: Annotated[
+        Path | None,
+        typer.Option("--resume", help="Continue the interrupted run in this directory from its "
+                                      "checkpoint (no config, --set or --out then).",
+                     show_default=False),
+    ] = None,
+    check_every: Annotated[
+        int | None,
+        typer.Option("--check-every", help="Verify the engine's invariants (overlaps, "
+                                           "containment, calendar) every this many events.",
+                     show_default=False, min=1),
+    ] = None,
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="No progress bar or summary.")
     ] = False,
@@ -174,37 +196,76 @@ def run(
         bool, typer.Option("--debug", help="Show tracebacks of engine errors.")
     ] = False,
 ) -> None:
-    """Run one simulation: warm-up, then measurement; write the results into --out."""
-    try:
-        cfg = Config.from_toml(config) if config is not None else Config.default()
-        if set_:
-            cfg = cfg.with_overrides(_overrides(set_))
-    except ConfigError as exc:
-        raise _fail(str(exc), EXIT_USAGE) from None
+    """Run one simulation: warm-up, then measurement; write the results into --out.
 
+    SIGINT (Ctrl-C) and SIGTERM (a cluster's walltime kill) stop the run between chunks of
+    events: a checkpoint and the partial results (marked partial) are written into --out, and
+    `vibrobox run --resume DIR` continues it, bit-identically to a run that never stopped.
+    """
+    from vibrobox.simulation import Simulation
     from vibrobox.writers import check_output_dir
 
-    try:
-        check_output_dir(out, force=force)
-    except (OutputExistsError, NotADirectoryError) as exc:
-        raise _fail(str(exc), EXIT_USAGE) from None
+    if resume is not None:
+        if config is not None or set_ or out is not None:
+            raise _fail("--resume DIR continues the run in DIR: give no config, --set or --out",
+                        EXIT_USAGE)
+        out = resume
+        state = resume / CHECKPOINT_NAME
+        if not state.is_file():
+            raise _fail(f"nothing to resume in '{resume}': no {CHECKPOINT_NAME} there",
+                        EXIT_USAGE)
+        try:
+            sim = Simulation.from_checkpoint(state)
+        except EngineError as exc:
+            raise _fail(f"cannot resume from '{state}': {exc}", EXIT_USAGE) from None
+    else:
+        if out is None:
+            raise _fail("--out DIR is required (or --resume DIR)", EXIT_USAGE)
+        try:
+            cfg = Config.from_toml(config) if config is not None else Config.default()
+            if set_:
+                cfg = cfg.with_overrides(_overrides(set_))
+        except ConfigError as exc:
+            raise _fail(str(exc), EXIT_USAGE) from None
+        try:
+            check_output_dir(out, force=force)
+        except (OutputExistsError, NotADirectoryError) as exc:
+            raise _fail(str(exc), EXIT_USAGE) from None
+        try:
+            sim = Simulation(cfg)
+        except ConfigError as exc:
+            raise _fail(str(exc), EXIT_USAGE) from None
+        except ImportError as exc:
+            raise _fail(str(exc), EXIT_ENGINE) from None
 
-    from vibrobox.simulation import Simulation
+    # From here the output directory belongs to this run: checkpoints go into it, and the
+    # results replace what an interrupted attempt left there.
+    own_dir = resume is not None or checkpoint_every is not None
+    checkpoint = out / CHECKPOINT_NAME
+    if checkpoint_every is not None and resume is None:
+        if force and out.exists():
+            import shutil
 
+            shutil.rmtree(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "config.toml").write_text(sim.config.to_toml(), encoding="utf-8")
+
+    previous = signal.getsignal(signal.SIGTERM)
+    signal.signal(signal.SIGTERM, _terminate)
     try:
-        sim = Simulation(cfg)
-        result = _run_with_progress(sim, quiet)
-    except ConfigError as exc:
-        raise _fail(str(exc), EXIT_USAGE) from None
+        result = _run_with_progress(sim, quiet, checkpoint if checkpoint_every is not None else None,
+                                    checkpoint_every, check_every)
     except EngineError as exc:
         if debug:
             _err.print(traceback.format_exc(), markup=False)
         raise _fail(f"engine error: {exc}", EXIT_ENGINE) from None
-    except ImportError as exc:
-        raise _fail(str(exc), EXIT_ENGINE) from None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
     try:
-        path = result.write(out, force=force)
+        path = result.write(out, force=force or own_dir or result.partial)
+        if result.partial:
+            sim.save_checkpoint(checkpoint)
     except (OutputExistsError, NotADirectoryError) as exc:
         raise _fail(str(exc), EXIT_USAGE) from None
     except OSError as exc:
@@ -215,13 +276,26 @@ def run(
         _out.print(f"results written to {path}")
     if result.partial:
         _err.print(f"[yellow]interrupted at t = {sim.time:.4g} s of {sim.end_time:.4g} s; "
-                   f"partial results written to {path}[/yellow]", soft_wrap=True)
+                   f"partial results and a checkpoint written to {path}; continue with: "
+                   f"vibrobox run --resume {path}[/yellow]", soft_wrap=True)
         raise typer.Exit(EXIT_INTERRUPTED)
 
 
-def _run_with_progress(sim: Any, quiet: bool) -> Any:
+#: The checkpoint's file name inside a run directory.
+CHECKPOINT_NAME = "checkpoint.vbx"
+
+
+def _terminate(signum: int, frame: Any) -> None:
+    """SIGTERM: stop like Ctrl-C, between chunks of events (the run then saves its state)."""
+    raise KeyboardInterrupt
+
+
+def _run_with_progress(sim: Any, quiet: bool, checkpoint: Path | None = None,
+                       checkpoint_every: float | None = None,
+                       check_every: int | None = None) -> Any:
+    saver = _Checkpointer(sim, checkpoint, checkpoint_every)
     if quiet:
-        return sim.run()
+        return sim.run(progress=saver, check_every=check_every)
     warmup_end = sim.warmup_end
     columns = (
         TextColumn("{task.description:<10}"),
@@ -234,10 +308,27 @@ def _run_with_progress(sim: Any, quiet: bool) -> Any:
         task = bar.add_task("warm-up", total=sim.end_time, events_per_second=0.0)
 
         def report(t: float, end: float, rate: float) -> None:
+            saver(t, end, rate)
             bar.update(task, completed=t, events_per_second=rate,
                        description="warm-up" if t < warmup_end else "measuring")
 
-        return sim.run(progress=report)
+        return sim.run(progress=report, check_every=check_every)
+
+
+class _Checkpointer:
+    """A progress callback that writes a checkpoint every ``every`` seconds of wall time."""
+
+    def __init__(self, sim: Any, path: Path | None, every: float | None) -> None:
+        self.sim, self.path, self.every = sim, path, every
+        self.last = time.monotonic()
+
+    def __call__(self, t: float, end: float, rate: float) -> None:
+        if self.path is None or self.every is None:
+            return
+        now = time.monotonic()
+        if now - self.last >= self.every:
+            self.sim.save_checkpoint(self.path)
+            self.last = now
 
 
 @app.command()

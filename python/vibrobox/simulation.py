@@ -285,7 +285,8 @@ class Simulation:
         with _engine_errors(self._core):
             return bool(self._engine.advance(float(until), limit))
 
-    def run(self, progress: ProgressCallback | None = None) -> Result:
+    def run(self, progress: ProgressCallback | None = None,
+            check_every: int | None = None) -> Result:
         """Run to the end time and return what was measured.
 
         What happens, in simulated time t (t = 0: piston at its lowest point):
@@ -317,6 +318,9 @@ class Simulation:
         where it stopped; calling it after the end returns the same results without running
         anything.
 
+        With ``check_every = N``, chunks are at most N events long and :meth:`check` runs after
+        each one (so at least every N events): overlaps, containment and the calendar.
+
         Raises:
             EngineError: the watchdog fired (too many events without time advancing) or an
                 invariant broke.
@@ -330,7 +334,11 @@ class Simulation:
             while not done:
                 chunk_start = _time.perf_counter()
                 events_before = self._engine_events()
-                done = self.advance(end, self._chunk_events)
+                limit = self._chunk_events if check_every is None else min(self._chunk_events,
+                                                                           int(check_every))
+                done = self.advance(end, limit)
+                if check_every is not None:
+                    self.check()
                 chunk_wall = _time.perf_counter() - chunk_start
                 chunk_events = self._engine_events() - events_before
                 self._retune_chunk(chunk_events, chunk_wall)
