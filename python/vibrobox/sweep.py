@@ -597,6 +597,7 @@ def write_point(points_dir: Path, point: SweepPoint, payload: Mapping[str, Any])
             "id": point.id, "status": status, "error": error,
             "cpu_seconds": payload.get("cpu_seconds"),
             "task_seconds": payload.get("task_seconds"), "worker": payload.get("worker"),
+            "attempts": payload.get("attempts", 1),
             "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "vibrobox_version": __version__, "client_host": platform.node(),
         }
@@ -657,6 +658,10 @@ def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *, client: 
     return report
 
 
+#: Attempts a point gets before it is recorded as failed.
+MAX_ATTEMPTS = 2
+
+
 def _execute(todo: Sequence[SweepPoint], points_dir: Path, client: Any, state: SweepProgress,
              report: SweepReport, progress: ProgressHook | None, poll_seconds: float) -> None:
     from distributed import wait
@@ -664,11 +669,19 @@ def _execute(todo: Sequence[SweepPoint], points_dir: Path, client: Any, state: S
     # Longest first, so that one long point does not finish alone at the end.
     order = sorted(todo, key=lambda p: -estimated_cost(p.config))
     futures = {}
-    for rank, point in enumerate(order):
-        fut = client.submit(_run_point, point.config.to_dict(), key=f"vibrobox-{point.id}",
-                            pure=False, priority=len(order) - rank, retries=0)
+    attempts: dict[str, int] = {}
+
+    def submit(point: SweepPoint, priority: int) -> None:
+        attempts[point.id] = attempts.get(point.id, 0) + 1
+        suffix = "" if attempts[point.id] == 1 else f"-attempt{attempts[point.id]}"
+        fut = client.submit(_run_point, point.config.to_dict(), key=f"vibrobox-{point.id}{suffix}",
+                            pure=False, priority=priority, retries=0)
         futures[fut] = point
-    pending = set(futures)
+        pending.add(fut)
+
+    pending: set = set()
+    for rank, point in enumerate(order):
+        submit(point, len(order) - rank)
     state.started = time.perf_counter()
     try:
         while pending:
@@ -686,6 +699,13 @@ def _execute(todo: Sequence[SweepPoint], points_dir: Path, client: Any, state: S
                         payload = _failure_payload(fut.exception())
                     except BaseException as exc:  # noqa: BLE001 - cancelled, lost, ...
                         payload = _failure_payload(exc)
+                if payload.get("error") and attempts[point.id] < MAX_ATTEMPTS:
+                    # A point is recorded as failed only when it fails twice: the first failure
+                    # may be the machine's (a worker lost, memory), not the point's.
+                    fut.release()
+                    submit(point, len(order))
+                    continue
+                payload = {**payload, "attempts": attempts[point.id]}
                 status = write_point(points_dir, point, payload)
                 if payload.get("cpu_seconds"):
                     report.cpu_seconds += float(payload["cpu_seconds"])
