@@ -110,15 +110,18 @@ fn lattice(n: usize, d: f64, reg: Region, rng: &mut Xoshiro256PlusPlus) -> Resul
     let span = reg.z_hi - reg.z_lo;
     let min_a = d * (1.0 + 1e-9);
     let max_cols = (reg.width / min_a).floor() as usize;
-    for (cols, rows) in (1..=max_cols.max(1)).flat_map(|c| {
-        // Periodic in z, more rows than needed can tile the period where the fewest cannot.
-        let fewest = n.div_ceil(c);
-        let most = if reg.periodic_z { (span / (0.5 * min_a)).floor().max(fewest as f64) as usize } else { fewest };
-        (fewest..=most.min(fewest + 64)).map(move |r| (c, r))
-    }) {
+    // First the fewest rows for each column count; then, periodic in z, more rows than needed,
+    // which can tile the period where the fewest cannot.
+    let fewest = (1..=max_cols.max(1)).map(|c| (c, n.div_ceil(c)));
+    let extra = (1..=max_cols.max(1)).filter(|_| reg.periodic_z).flat_map(|c| {
+        let f = n.div_ceil(c);
+        let most = (span / (0.5 * min_a)).floor().max(f as f64) as usize;
+        (f + 1..=most.min(f + 64)).map(move |r| (c, r))
+    });
+    for (cols, rows) in fewest.chain(extra) {
         let a = reg.width / cols as f64;
         if a < min_a {
-            break;
+            continue;
         }
         // Rows shifted by a/2: neighbours in adjacent rows are √((a/2)² + b²) apart, rows two
         // apart 2b, so the closest rows allowed are b = max(√(d² − a²/4), d/2). With a = d this
