@@ -7,16 +7,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import socket
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
 import vibrobox as vb
-from support import cli_env, requires_core, run_cli
+from support import dask_cluster, requires_core, run_cli
 from vibrobox import sweep as sw
 from vibrobox.errors import ConfigError
 
@@ -228,19 +224,6 @@ def test_cli_sweep_dry_run_and_exit_codes(tmp_path: Path) -> None:
     assert proc.returncode == 2 and "system.layers" in proc.stderr
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_for_workers(address: str, count: int, timeout: float = 120) -> None:
-    from distributed import Client
-
-    with Client(address, timeout=timeout) as client:
-        client.wait_for_workers(count, timeout=timeout)
-
-
 @requires_core
 def test_sweep_through_a_real_scheduler_matches_the_local_cluster(tmp_path: Path) -> None:
     """`dask scheduler` and `dask worker` processes on loopback, `vibrobox sweep --scheduler`:
@@ -250,32 +233,7 @@ def test_sweep_through_a_real_scheduler_matches_the_local_cluster(tmp_path: Path
     proc = run_cli("sweep", str(path), "--out", str(local), "--workers", "2", "--quiet")
     assert proc.returncode == 0, proc.stderr
 
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    dask = str(Path(sys.executable).with_name("dask"))
-    env = cli_env()
-    logs = tmp_path / "dask-logs"
-    logs.mkdir()
-    procs = []
-    scheduler_log = open(logs / "scheduler.log", "w")  # noqa: SIM115 - closed in finally
-    worker_log = open(logs / "worker.log", "w")  # noqa: SIM115 - closed in finally
-    try:
-        procs.append(subprocess.Popen(
-            [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-            env=env, stdout=scheduler_log, stderr=subprocess.STDOUT))
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
-            except OSError:
-                assert time.monotonic() < deadline, (logs / "scheduler.log").read_text()
-                time.sleep(0.2)
-        procs.append(subprocess.Popen(
-            [dask, "worker", address, "--nworkers", "2", "--nthreads", "1", "--no-dashboard",
-             "--host", "127.0.0.1"],
-            env=env, stdout=worker_log, stderr=subprocess.STDOUT))
-        _wait_for_workers(address, 2)
+    with dask_cluster(tmp_path / "dask-logs", workers=2) as address:
         remote = tmp_path / "remote"
         proc = run_cli("sweep", str(path), "--out", str(remote), "--scheduler", address,
                        "--quiet")
@@ -288,14 +246,4 @@ def test_sweep_through_a_real_scheduler_matches_the_local_cluster(tmp_path: Path
         # The points ran in the scheduler's workers, not in the client.
         client_pid = str(os.getpid())
         assert all(not w.endswith(f":{client_pid}") for w in workers)
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-        scheduler_log.close()
-        worker_log.close()
+

@@ -8,14 +8,13 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import vibrobox as vb
-from support import cli_env, requires_core
+from support import cli_env, dask_cluster, requires_core
 from vibrobox import sweep as sw
 
 # Points of about a second each on this machine.
@@ -81,35 +80,11 @@ def test_killing_the_sweep_loses_no_finished_point(tmp_path: Path) -> None:
     assert list(table["status"]) == ["done"] * len(spec.points())
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @requires_core
 def test_a_point_whose_worker_dies_is_rerun(tmp_path: Path) -> None:
     from distributed import Client
 
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    dask = str(Path(sys.executable).with_name("dask"))
-    env = cli_env()
-    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)]
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
-            except OSError:
-                assert time.monotonic() < deadline, "the scheduler did not start"
-                time.sleep(0.2)
-        procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "2", "--nthreads",
-                                       "1", "--no-dashboard", "--host", "127.0.0.1"], env=env,
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    with dask_cluster(tmp_path / "dask-logs", workers=2) as address:
         spec = sw.SweepSpec.from_dict(
             {"name": "w", "set": {"run.warmup_periods": 5.0, "run.measure_periods": 600.0,
                                   "system.layers": 1.0},
@@ -137,12 +112,3 @@ def test_a_point_whose_worker_dies_is_rerun(tmp_path: Path) -> None:
         for point in spec.points():
             info = json.loads((tmp_path / "points" / point.id / "point.json").read_text())
             assert info["status"] == "done"
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
