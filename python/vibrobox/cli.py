@@ -243,10 +243,7 @@ def run(
     own_dir = resume is not None or checkpoint_every is not None
     checkpoint = out / CHECKPOINT_NAME
     if checkpoint_every is not None and resume is None:
-        if force and out.exists():
-            import shutil
-
-            shutil.rmtree(out)
+        # With --force an old directory's files stay until the new results replace it whole.
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.toml").write_text(sim.config.to_toml(), encoding="utf-8")
 
