@@ -431,16 +431,25 @@ impl<C: Calendar> Engine<C> {
     /// first. Returns true when the clock reached `until`.
     pub fn advance(&mut self, until: f64, max_events: u64) -> Result<bool> {
         for _ in 0..max_events {
-            if self.calendar.earliest().0 > until {
-                self.now = self.now.max(until);
+            if self.reached(until) {
                 return Ok(true);
             }
             self.step()?;
         }
-        Ok(self.calendar.earliest().0 > until && {
-            self.now = self.now.max(until);
-            true
-        })
+        Ok(self.reached(until))
+    }
+
+    /// Whether nothing is left to do before `until`; if so the clock moves there (it stays put
+    /// when `until` is +∞ and nothing will ever happen again).
+    fn reached(&mut self, until: f64) -> bool {
+        let next = self.calendar.earliest().0;
+        if next > until || next == f64::INFINITY {
+            if until.is_finite() {
+                self.now = self.now.max(until);
+            }
+            return true;
+        }
+        false
     }
 
     /// Runs warm-up and measurement to the end.

@@ -42,3 +42,18 @@ fn finished_run_summary_covers_every_block() {
         assert!((measured - measure).abs() <= 1e-12 * measure, "B = {blocks}, τ = {measure} s: measured_seconds = {measured}");
     }
 }
+
+/// Bug (fixed): `advance(f64::INFINITY, n)` with nothing left to happen (one disk at rest in a
+/// periodic box without gravity, every sample taken) spent its n steps doing nothing and
+/// returned false, so a caller looping "until done" never stopped. Expected: it returns true at
+/// once and the clock stays where it was.
+#[test]
+fn advance_to_infinity_with_nothing_left_returns() {
+    let cfg = EngineConfig { particles: 1, initial_speed: 0.0, ..EngineConfig::elastic_periodic(1, 0.05) };
+    let mut e = Engine::new(cfg).unwrap();
+    let end = e.end_time();
+    assert_eq!(e.advance(end, u64::MAX), Ok(true));
+    let t = e.time();
+    assert_eq!(e.advance(f64::INFINITY, 10), Ok(true));
+    assert_eq!(e.time(), t);
+}
