@@ -29,7 +29,7 @@
 
 use crate::calendar::{Calendar, TournamentTree};
 use crate::cells::CellGrid;
-use crate::collision::{collide_disks, collide_wall, Impact, Roughness};
+use crate::collision::{collide_disks, collide_wall, Roughness};
 use crate::config::{BoundaryZ, EngineConfig, Neighbours};
 use crate::error::{Error, Result};
 use crate::init::{place_disks, random_velocities, remove_drift, Region};
@@ -1151,9 +1151,4 @@ fn pair_mut<T>(v: &mut [T], i: usize, j: usize) -> (&mut T, &mut T) {
         let (a, b) = v.split_at_mut(i);
         (&mut b[0], &mut a[j])
     }
-}
-
-#[allow(dead_code)]
-fn _assert_impact_is_copy(i: Impact) -> Impact {
-    i
 }
