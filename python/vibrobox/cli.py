@@ -396,6 +396,20 @@ class _LeftColumn(ProgressColumn):
         return Text(text, style="yellow")
 
 
+#: Where the points of `sweep` and `reproduce` run.
+_Scheduler = Annotated[
+    str | None,
+    typer.Option("--scheduler", help="Address of a running dask scheduler (tcp://host:port) or "
+                                     "its scheduler file; default: a LocalCluster on this "
+                                     "machine.", show_default=False),
+]
+_Workers = Annotated[
+    int | None,
+    typer.Option("--workers", "-w", min=1, help="LocalCluster worker processes (default: one "
+                                                "per core).", show_default=False),
+]
+
+
 def _hms(seconds: float) -> str:
     seconds = round(seconds)
     return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
@@ -427,18 +441,8 @@ def sweep(
     out: Annotated[
         Path, typer.Option("--out", "-o", help="Sweep directory (created; reused on a rerun).")
     ] = ...,  # type: ignore[assignment]
-    scheduler: Annotated[
-        str | None,
-        typer.Option("--scheduler", help="Address of a running dask scheduler "
-                                         "(tcp://host:port) or its scheduler file; default: a "
-                                         "LocalCluster on this machine.", show_default=False),
-    ] = None,
-    workers: Annotated[
-        int | None,
-        typer.Option("--workers", "-w", min=1, help="LocalCluster worker processes "
-                                                    "(default: one per core).",
-                     show_default=False),
-    ] = None,
+    scheduler: _Scheduler = None,
+    workers: _Workers = None,
     dry_run: Annotated[
         bool, typer.Option("--dry-run", help="List the points and their state; run nothing.")
     ] = False,
@@ -502,18 +506,8 @@ def reproduce(
         typer.Option("--runs", help="Where the point directories go (default: OUT/runs).",
                      show_default=False),
     ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option("--scheduler", help="Address or scheduler file of a running dask "
-                                         "scheduler; default: a LocalCluster.",
-                     show_default=False),
-    ] = None,
-    workers: Annotated[
-        int | None,
-        typer.Option("--workers", "-w", min=1, help="LocalCluster worker processes "
-                                                    "(default: one per core).",
-                     show_default=False),
-    ] = None,
+    scheduler: _Scheduler = None,
+    workers: _Workers = None,
     no_figures: Annotated[
         bool, typer.Option("--no-figures", help="Only run the sweeps.")
     ] = False,

@@ -557,26 +557,9 @@ def _write_json(path: Path, value: Any) -> None:
                     + "\n", encoding="utf-8")
 
 
-def _replace_dir(tmp: Path, final: Path) -> None:
-    """Rename ``tmp`` to ``final``, replacing an old ``final`` (a failed attempt) if there is
-    one, so that ``final`` is never seen half-written."""
-    if final.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.parent))
-        old.rmdir()
-        os.rename(final, old)
-        try:
-            os.rename(tmp, final)
-        except BaseException:
-            os.rename(old, final)
-            raise
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.rename(tmp, final)
-
-
 def write_point(points_dir: Path, point: SweepPoint, payload: Mapping[str, Any]) -> str:
     """Write a finished task's point directory atomically; returns its status."""
-    from vibrobox.writers import write_result
+    from vibrobox.writers import replace_dir, write_result
 
     points_dir.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{point.id}.tmp-", dir=points_dir))
@@ -602,7 +585,7 @@ def write_point(points_dir: Path, point: SweepPoint, payload: Mapping[str, Any])
             "vibrobox_version": __version__, "client_host": platform.node(),
         }
         _write_json(tmp / POINT_FILE, info)
-        _replace_dir(tmp, points_dir / point.id)
+        replace_dir(tmp, points_dir / point.id)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -131,21 +131,27 @@ def write_result(result: Result, out_dir: str | Path, *, force: bool = False) ->
 
 
 def _move_into_place(tmp: Path, out: Path, *, force: bool) -> None:
-    if not (out.exists() or out.is_symlink()):
-        os.rename(tmp, out)
+    if out.exists() or out.is_symlink():
+        # Look again: the directory may have been filled while the run was going.
+        check_output_dir(out, force=force)
+        if not any(out.iterdir()):
+            out.rmdir()
+    replace_dir(tmp, out)
+
+
+def replace_dir(tmp: Path, final: Path) -> None:
+    """Rename the finished directory ``tmp`` to ``final``, replacing an old ``final`` if there
+    is one, so that ``final`` is never seen half-written (the old one is restored if the
+    rename fails)."""
+    if not final.exists():
+        os.rename(tmp, final)
         return
-    # Look again: the directory may have been filled while the run was going.
-    check_output_dir(out, force=force)
-    if not any(out.iterdir()):
-        out.rmdir()
-        os.rename(tmp, out)
-        return
-    old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.absolute().parent))
+    old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.absolute().parent))
     old.rmdir()
-    os.rename(out, old)
+    os.rename(final, old)
     try:
-        os.rename(tmp, out)
+        os.rename(tmp, final)
     except BaseException:
-        os.rename(old, out)
+        os.rename(old, final)
         raise
     shutil.rmtree(old, ignore_errors=True)
