@@ -2,13 +2,13 @@
 //! mapping, and the GIL released while events run. The ergonomics live in the Python package
 //! (`vibrobox.Simulation`); this layer stays dumb on purpose.
 
-use numpy::{PyArray1, PyArray2};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use vibrobox_core::{EngineConfig, Error, Frame};
+use vibrobox_core::{EngineConfig, Error, Frame, Restitution};
 
 create_exception!(_core, ConfigError, PyValueError, "A configuration value is invalid; the message names the key.");
 create_exception!(_core, EngineError, PyRuntimeError, "The engine failed: stall (watchdog), invariant violation, or internal error.");
@@ -214,6 +214,21 @@ impl Engine {
     }
 }
 
+/// The engine's own restitution coefficient r(v) of a law, at each impact speed [m/s].
+///
+/// `law_json` is the JSON of the engine's `Restitution` form, one of
+/// `{"law": "constant", "restitution": r}` (r in (0, 1]) or
+/// `{"law": "mcnamara-falcon", "r0": r0, "v0": v0}` (r0 in (0, 1], v0 > 0 in m/s; paper Eq. (1)).
+/// Returns a float64 array of r, one per speed. A malformed or out-of-range law raises
+/// `ConfigError`.
+#[pyfunction]
+fn restitution<'py>(py: Python<'py>, law_json: &str, speeds: PyReadonlyArray1<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let law: Restitution = serde_json::from_str(law_json).map_err(|e| to_py(Error::config("law", law_json, &format!("not a restitution law: {e}"))))?;
+    law.validate("law").map_err(to_py)?;
+    let r: Vec<f64> = speeds.as_array().iter().map(|&v| law.coefficient(v)).collect();
+    Ok(PyArray1::from_vec(py, r))
+}
+
 /// vibrobox's compiled engine.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -221,5 +236,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
     m.add("EngineError", m.py().get_type::<EngineError>())?;
     m.add_class::<Engine>()?;
+    m.add_function(wrap_pyfunction!(restitution, m)?)?;
     Ok(())
 }
