@@ -17,7 +17,7 @@
 const NONE: u32 = u32::MAX;
 
 /// A uniform grid of cells with linked lists of disks.
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug)]
 pub struct CellGrid {
     /// Number of cells in x.
     pub nx: usize,
@@ -294,6 +294,91 @@ impl CellGrid {
     }
 }
 
+/// The persistent part of a grid: its lists and wrap counts (the geometry follows from the
+/// config). What a checkpoint stores; `NONE` (u32::MAX) ends a list.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[doc(hidden)]
+pub struct CellLinks {
+    pub head: Vec<u32>,
+    pub next: Vec<u32>,
+    pub prev: Vec<u32>,
+    pub cell_of: Vec<u32>,
+    pub image_x: Vec<i32>,
+    pub image_z: Vec<i32>,
+}
+
+impl CellGrid {
+    /// A copy of the lists and wrap counts.
+    pub fn links(&self) -> CellLinks {
+        CellLinks {
+            head: self.head.clone(),
+            next: self.next.clone(),
+            prev: self.prev.clone(),
+            cell_of: self.cell_of.clone(),
+            image_x: self.image_x.clone(),
+            image_z: self.image_z.clone(),
+        }
+    }
+
+    /// Installs lists from outside (a checkpoint) into this grid, after verifying that they
+    /// are lists of this grid: every length, every index in range, each disk in exactly one
+    /// list (the one of the cell it records), `prev` the inverse of `next`, no cycle. On
+    /// refusal the grid is unchanged and the message says what is wrong.
+    pub fn restore(&mut self, links: CellLinks) -> Result<(), String> {
+        let (cells, n) = (self.nx * self.nz, self.next.len());
+        for (name, len, want) in [
+            ("head", links.head.len(), cells),
+            ("next", links.next.len(), n),
+            ("prev", links.prev.len(), n),
+            ("cell_of", links.cell_of.len(), n),
+            ("image_x", links.image_x.len(), n),
+            ("image_z", links.image_z.len(), n),
+        ] {
+            if len != want {
+                return Err(format!("cell grid: {name} has {len} entries, expected {want}"));
+            }
+        }
+        let in_range = |name: &str, v: &[u32]| match v.iter().position(|&k| k != NONE && k as usize >= n) {
+            Some(i) => Err(format!("cell grid: {name}[{i}] = {} is not a disk index (N = {n})", v[i])),
+            None => Ok(()),
+        };
+        in_range("head", &links.head)?;
+        in_range("next", &links.next)?;
+        in_range("prev", &links.prev)?;
+        if let Some(i) = links.cell_of.iter().position(|&c| c as usize >= cells) {
+            return Err(format!("cell grid: disk {i} is in cell {}, the grid has {cells} cells", links.cell_of[i]));
+        }
+        let mut seen = vec![false; n];
+        let mut count = 0usize;
+        for (c, &h) in links.head.iter().enumerate() {
+            let (mut k, mut before) = (h, NONE);
+            while k != NONE {
+                let i = k as usize;
+                if seen[i] {
+                    return Err(format!("cell grid: disk {i} is reached twice (a cycle or a shared tail in the list of cell {c})"));
+                }
+                seen[i] = true;
+                count += 1;
+                if links.cell_of[i] as usize != c {
+                    return Err(format!("cell grid: disk {i} is in the list of cell {c} but records cell {}", links.cell_of[i]));
+                }
+                if links.prev[i] != before {
+                    return Err(format!("cell grid: prev of disk {i} is {}, its list says {before}", links.prev[i] as i64));
+                }
+                before = k;
+                k = links.next[i];
+            }
+        }
+        if count != n {
+            let i = seen.iter().position(|&s| !s).unwrap_or(0);
+            return Err(format!("cell grid: disk {i} is in no cell list"));
+        }
+        let CellLinks { head, next, prev, cell_of, image_x, image_z } = links;
+        (self.head, self.next, self.prev, self.cell_of, self.image_x, self.image_z) = (head, next, prev, cell_of, image_x, image_z);
+        Ok(())
+    }
+}
+
 /// i mod n for i ∈ [−1, n], by comparison.
 #[inline(always)]
 fn wrap_one(i: isize, n: usize) -> usize {
@@ -320,9 +405,7 @@ impl Iterator for Members<'_> {
             return None;
         }
         let k = self.k as usize;
-        debug_assert!(k < self.next.len());
-        // SAFETY: every index in the lists is a disk index, < next.len() by construction.
-        self.k = unsafe { *self.next.get_unchecked(k) };
+        self.k = self.next[k];
         Some(k)
     }
 }

@@ -47,7 +47,7 @@ use std::collections::BTreeMap;
 const PISTON_SEGMENTS_PER_SEARCH: u32 = 8;
 /// Inertia factor of a uniform disk, I = q m (d/2)².
 const UNIFORM_DISK_Q: f64 = 0.5;
-const NO_PARTNER: u32 = u32::MAX;
+pub(crate) const NO_PARTNER: u32 = u32::MAX;
 /// Disks start this many diameters above the floor or piston, never exactly on it: a disk at
 /// rest in contact with a floor it is pressed against is a contact no impulse can resolve, and
 /// the engine would meet it again and again at t = 0.
@@ -81,7 +81,8 @@ impl Disk {
 
 /// Which wall a disk will meet next.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-enum Wall {
+#[doc(hidden)]
+pub enum Wall {
     None,
     Lid,
     Piston,
@@ -90,19 +91,20 @@ enum Wall {
 
 /// A disk's predicted events: its best pair candidate, its next wall event and its next cell
 /// crossing. Its calendar leaf holds the earliest of the three.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
-struct Slot {
-    pair_time: f64,
-    partner: u32,
-    partner_stamp: u64,
-    wall_time: f64,
-    wall: Wall,
-    cell_time: f64,
-    cell_dir: i8,
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[doc(hidden)]
+pub struct Slot {
+    pub pair_time: f64,
+    pub partner: u32,
+    pub partner_stamp: u64,
+    pub wall_time: f64,
+    pub wall: Wall,
+    pub cell_time: f64,
+    pub cell_dir: i8,
 }
 
 impl Slot {
-    const EMPTY: Slot = Slot {
+    pub(crate) const EMPTY: Slot = Slot {
         pair_time: f64::INFINITY,
         partner: NO_PARTNER,
         partner_stamp: 0,
@@ -113,14 +115,14 @@ impl Slot {
     };
 
     #[inline]
-    fn earliest(&self) -> f64 {
+    pub(crate) fn earliest(&self) -> f64 {
         self.pair_time.min(self.wall_time).min(self.cell_time)
     }
 }
 
 /// What the bottom of the box is.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
-enum Bottom {
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Bottom {
     Piston(Piston),
     /// A fixed floor; the disk centre touches it at this height.
     Floor(f64),
@@ -203,61 +205,55 @@ impl Counters {
 
 /// The simulation engine, generic over its calendar (the tree by default; the heap twin for
 /// differential tests).
-#[derive(Clone, Serialize, Deserialize)]
+#[derive(Clone)]
 pub struct Engine<C: Calendar = TournamentTree> {
-    #[serde(with = "config_as_json")]
-    cfg: EngineConfig,
-    n: usize,
-    radius: f64,
-    sigma: f64,
-    mass: f64,
-    gravity: f64,
-    width: f64,
-    half_width: f64,
+    pub(crate) cfg: EngineConfig,
+    pub(crate) n: usize,
+    pub(crate) radius: f64,
+    pub(crate) sigma: f64,
+    pub(crate) mass: f64,
+    pub(crate) gravity: f64,
+    pub(crate) width: f64,
+    pub(crate) half_width: f64,
     /// Fewer than 4 cells across in x (resp. z, when periodic): the 3 × 3 block of cells then
     /// holds two images of a partner, and both are predicted.
-    narrow_x: bool,
-    narrow_z: bool,
+    pub(crate) narrow_x: bool,
+    pub(crate) narrow_z: bool,
     /// Whether a pair that just collided may skip each other in their next predictions.
-    skip_partner: bool,
+    pub(crate) skip_partner: bool,
     /// Period in z when periodic.
-    period_z: Option<f64>,
+    pub(crate) period_z: Option<f64>,
     /// Height at which a disk centre touches the lid.
-    lid_contact: Option<f64>,
-    bottom: Bottom,
-    // The laws are copies of the config's, restored from it after a checkpoint (their tagged
-    // form needs a self-describing format, which the checkpoint's payload is not).
-    #[serde(skip, default = "placeholder_law")]
-    pair_law: Restitution,
-    #[serde(skip, default = "placeholder_law")]
-    piston_law: Restitution,
-    #[serde(skip, default = "placeholder_law")]
-    lid_law: Restitution,
-    pair_rough: Roughness,
-    piston_rough: Roughness,
-    lid_rough: Roughness,
-    contact_time: f64,
-    disks: Vec<Disk>,
-    stamp: Vec<u64>,
-    last_collision: Vec<f64>,
-    slots: Vec<Slot>,
-    grid: CellGrid,
+    pub(crate) lid_contact: Option<f64>,
+    pub(crate) bottom: Bottom,
+    // The laws are copies of the config's (workspace: rebuilt from it after a checkpoint).
+    pub(crate) pair_law: Restitution,
+    pub(crate) piston_law: Restitution,
+    pub(crate) lid_law: Restitution,
+    pub(crate) pair_rough: Roughness,
+    pub(crate) piston_rough: Roughness,
+    pub(crate) lid_rough: Roughness,
+    pub(crate) contact_time: f64,
+    pub(crate) disks: Vec<Disk>,
+    pub(crate) stamp: Vec<u64>,
+    pub(crate) last_collision: Vec<f64>,
+    pub(crate) slots: Vec<Slot>,
+    pub(crate) grid: CellGrid,
     /// Not stored in checkpoints: rebuilt exactly from the slots (its order depends only on
     /// the leaf times).
-    #[serde(skip, default = "empty_calendar::<C>")]
-    calendar: C,
-    now: f64,
-    counters: Counters,
-    watch_time: f64,
-    watch_events: u64,
-    next_sample: u64,
-    snapshot_times: Vec<f64>,
-    next_snapshot: usize,
-    frames: Vec<Frame>,
-    measure: Measurement,
-    lid_momentum: f64,
-    piston_momentum: f64,
-    trace: Option<Vec<(f64, EventKind)>>,
+    pub(crate) calendar: C,
+    pub(crate) now: f64,
+    pub(crate) counters: Counters,
+    pub(crate) watch_time: f64,
+    pub(crate) watch_events: u64,
+    pub(crate) next_sample: u64,
+    pub(crate) snapshot_times: Vec<f64>,
+    pub(crate) next_snapshot: usize,
+    pub(crate) frames: Vec<Frame>,
+    pub(crate) measure: Measurement,
+    pub(crate) lid_momentum: f64,
+    pub(crate) piston_momentum: f64,
+    pub(crate) trace: Option<Vec<(f64, EventKind)>>,
 }
 
 impl Engine<TournamentTree> {
@@ -271,31 +267,43 @@ impl<C: Calendar> Engine<C> {
     /// A new simulation at t = 0 with calendar type `C`.
     pub fn with_calendar(cfg: EngineConfig) -> Result<Self> {
         cfg.validate()?;
-        let n = cfg.particles;
-        let radius = 0.5 * cfg.diameter;
+        let mut e = Self::skeleton(cfg);
+        let cfg = &e.cfg;
+        let radius = e.radius;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(cfg.seed);
-        let (region, z_min, span) = match cfg.boundary {
-            BoundaryZ::PistonLid => (
-                Region { width: cfg.width, z_lo: -cfg.amplitude + radius + start_gap(&cfg), z_hi: cfg.height - radius, periodic_z: false, settle_down: cfg.gravity > 0.0 },
-                -cfg.amplitude,
-                cfg.height + cfg.amplitude,
-            ),
-            BoundaryZ::Walls => (
-                Region { width: cfg.width, z_lo: radius + start_gap(&cfg), z_hi: cfg.height - radius, periodic_z: false, settle_down: cfg.gravity > 0.0 },
-                0.0,
-                cfg.height,
-            ),
-            BoundaryZ::Periodic => (
-                Region { width: cfg.width, z_lo: 0.0, z_hi: cfg.height, periodic_z: true, settle_down: false },
-                0.0,
-                cfg.height,
-            ),
+        let region = match cfg.boundary {
+            BoundaryZ::PistonLid => {
+                Region { width: cfg.width, z_lo: -cfg.amplitude + radius + start_gap(cfg), z_hi: cfg.height - radius, periodic_z: false, settle_down: cfg.gravity > 0.0 }
+            }
+            BoundaryZ::Walls => Region { width: cfg.width, z_lo: radius + start_gap(cfg), z_hi: cfg.height - radius, periodic_z: false, settle_down: cfg.gravity > 0.0 },
+            BoundaryZ::Periodic => Region { width: cfg.width, z_lo: 0.0, z_hi: cfg.height, periodic_z: true, settle_down: false },
         };
-        let positions = place_disks(n, cfg.diameter, region, &mut rng)?;
-        let mut velocities = random_velocities(n, cfg.initial_speed, &mut rng);
+        let positions = place_disks(e.n, cfg.diameter, region, &mut rng)?;
+        let mut velocities = random_velocities(e.n, cfg.initial_speed, &mut rng);
         if cfg.boundary == BoundaryZ::Periodic && cfg.gravity == 0.0 {
             remove_drift(&mut velocities, cfg.initial_speed);
         }
+        e.disks = positions.iter().zip(&velocities).map(|(&pos, &vel)| Disk { pos, vel, t: 0.0, omega: 0.0 }).collect();
+        for (i, d) in e.disks.iter().enumerate() {
+            e.grid.insert(i, e.grid.locate(d.pos.x, d.pos.z));
+        }
+        for i in 0..e.n {
+            e.predict_all(i, NO_PARTNER as usize);
+        }
+        e.schedule_global();
+        Ok(e)
+    }
+
+    /// Everything that follows from a (validated) config: the geometry, the laws, an empty grid
+    /// and measurement, a calendar; disks at rest at the origin, t = 0, nothing predicted. A new
+    /// engine places its disks into it; a checkpoint fills in its saved state.
+    pub(crate) fn skeleton(cfg: EngineConfig) -> Self {
+        let n = cfg.particles;
+        let radius = 0.5 * cfg.diameter;
+        let (z_min, span) = match cfg.boundary {
+            BoundaryZ::PistonLid => (-cfg.amplitude, cfg.height + cfg.amplitude),
+            BoundaryZ::Walls | BoundaryZ::Periodic => (0.0, cfg.height),
+        };
         let bottom = match cfg.boundary {
             BoundaryZ::PistonLid if cfg.amplitude > 0.0 => Bottom::Piston(Piston::new(cfg.amplitude, cfg.frequency)),
             BoundaryZ::PistonLid | BoundaryZ::Walls => Bottom::Floor(radius),
@@ -314,7 +322,7 @@ impl<C: Calendar> Engine<C> {
         // + 0.0 turns −0.0 into +0.0: the calendar orders times by their bits.
         let mut snapshot_times: Vec<f64> = cfg.snapshot_times.iter().map(|t| t + 0.0).collect();
         snapshot_times.sort_by(f64::total_cmp);
-        let mut e = Engine {
+        Engine {
             n,
             radius,
             sigma: cfg.diameter,
@@ -335,11 +343,7 @@ impl<C: Calendar> Engine<C> {
             piston_rough: rough(cfg.piston_tangential_restitution),
             lid_rough: rough(cfg.lid_tangential_restitution),
             contact_time: cfg.contact_time,
-            disks: positions
-                .iter()
-                .zip(&velocities)
-                .map(|(&pos, &vel)| Disk { pos, vel, t: 0.0, omega: 0.0 })
-                .collect(),
+            disks: vec![Disk::default(); n],
             stamp: vec![0; n],
             last_collision: vec![f64::NEG_INFINITY; n],
             slots: vec![Slot::EMPTY; n],
@@ -358,24 +362,13 @@ impl<C: Calendar> Engine<C> {
             piston_momentum: 0.0,
             trace: None,
             cfg,
-        };
-        for (i, d) in e.disks.iter().enumerate() {
-            e.grid.insert(i, e.grid.locate(d.pos.x, d.pos.z));
         }
-        for i in 0..n {
-            e.predict_all(i, NO_PARTNER as usize);
-        }
-        e.schedule_global();
-        Ok(e)
     }
 
-    /// Restores what a checkpoint does not carry: the laws (from the config) and the calendar,
-    /// rebuilt from the slots and the global schedule. The calendar's order depends only on the
+    /// Restores what a checkpoint does not carry: the calendar, rebuilt from the slots and the
+    /// global schedule. The calendar's order depends only on the
     /// leaf times, so this restores it exactly.
     pub(crate) fn rebuild_calendar(&mut self) {
-        self.pair_law = self.cfg.pair_law;
-        self.piston_law = self.cfg.piston_law;
-        self.lid_law = self.cfg.lid_law;
         self.calendar = C::with_leaves(self.n + 1);
         for i in 0..self.n {
             self.schedule(i);
@@ -758,9 +751,7 @@ impl<C: Calendar> Engine<C> {
     /// who asks, or when: the pair (i, j) gives the same bits as (j, i).
     #[inline(always)]
     fn pair_time_with(&self, a: &Disk, j: usize) -> Option<f64> {
-        debug_assert!(j < self.disks.len());
-        // SAFETY: j comes from the cell grid or the range 0..n, both within the disks.
-        let b = unsafe { self.disks.get_unchecked(j) };
+        let b = &self.disks[j];
         let tr = if b.t > a.t { b.t } else { a.t };
         let (pa, va) = a.at(tr, self.gravity);
         let (pb, vb) = b.at(tr, self.gravity);
@@ -1085,29 +1076,6 @@ impl<C: Calendar> Engine<C> {
         }
         Ok(())
     }
-}
-
-fn placeholder_law() -> Restitution {
-    Restitution::Constant { restitution: 1.0 }
-}
-
-/// The config travels inside a checkpoint as its JSON text (exact float round trip).
-mod config_as_json {
-    use crate::config::EngineConfig;
-    use serde::{Deserialize, Deserializer, Serialize, Serializer};
-
-    pub fn serialize<S: Serializer>(c: &EngineConfig, s: S) -> Result<S::Ok, S::Error> {
-        serde_json::to_string(c).map_err(serde::ser::Error::custom)?.serialize(s)
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<EngineConfig, D::Error> {
-        let text = String::deserialize(d)?;
-        serde_json::from_str(&text).map_err(serde::de::Error::custom)
-    }
-}
-
-fn empty_calendar<C: Calendar>() -> C {
-    C::with_leaves(0)
 }
 
 /// How far above the floor or piston the lowest disks start: START_GAP diameters, or less in a

@@ -316,6 +316,49 @@ impl Measurement {
         out
     }
 
+    /// Verifies that a measurement from outside (a checkpoint) has the shape of `fresh`, the
+    /// one the config builds: the same window, bins and blocks, and `samples` rows in every
+    /// time-series column.
+    pub fn check_shape(&self, fresh: &Measurement, samples: u64) -> Result<(), String> {
+        for (name, a, b) in [("start", self.start, fresh.start), ("end", self.end, fresh.end), ("z_lo", self.z_lo, fresh.z_lo), ("bin_h", self.bin_h, fresh.bin_h), ("width", self.width, fresh.width)] {
+            if a.to_bits() != b.to_bits() {
+                return Err(format!("measurement: {name} = {a}, the config gives {b}"));
+            }
+        }
+        for (name, a, b) in [
+            ("bins", self.bins, fresh.bins),
+            ("phase_bins", self.phase_bins, fresh.phase_bins),
+            ("blocks", self.blocks.len(), fresh.blocks.len()),
+            ("profile_count", self.profile_count.len(), fresh.profile_count.len()),
+            ("profile_energy", self.profile_energy.len(), fresh.profile_energy.len()),
+            ("phase_samples", self.phase_samples.len(), fresh.phase_samples.len()),
+            ("phase_count", self.phase_count.len(), fresh.phase_count.len()),
+            ("phase_energy", self.phase_energy.len(), fresh.phase_energy.len()),
+        ] {
+            if a != b {
+                return Err(format!("measurement: {name} has {a} entries, the config gives {b}"));
+            }
+        }
+        let s = &self.series;
+        for (name, len) in [
+            ("time", s.time.len()),
+            ("piston_phase", s.piston_phase.len()),
+            ("piston_z", s.piston_z.len()),
+            ("kinetic_energy", s.kinetic_energy.len()),
+            ("rotational_energy", s.rotational_energy.len()),
+            ("potential_energy", s.potential_energy.len()),
+            ("pair_collisions", s.pair_collisions.len()),
+            ("lid_momentum", s.lid_momentum.len()),
+            ("piston_momentum", s.piston_momentum.len()),
+            ("measuring", s.measuring.len()),
+        ] {
+            if len as u64 != samples {
+                return Err(format!("time series: column {name} has {len} rows, {samples} samples were taken"));
+            }
+        }
+        Ok(())
+    }
+
     /// Bytes of memory held (the time series grows with the run).
     pub fn memory_bytes(&self) -> usize {
         let s = &self.series;

@@ -57,3 +57,26 @@ fn advance_to_infinity_with_nothing_left_returns() {
     assert_eq!(e.advance(f64::INFINITY, 10), Ok(true));
     assert_eq!(e.time(), t);
 }
+
+/// Bug: a checkpoint whose cell-list links pointed past the last disk was accepted by
+/// `load_checkpoint` (nothing but the config was validated), and the first prediction then
+/// followed the link through an unchecked index: a segmentation fault in the release build.
+/// Expected: such a checkpoint, even with a valid checksum, is refused with
+/// `Error::Checkpoint` naming the bad link; nothing runs on it.
+#[test]
+fn forged_cell_links_used_to_segfault() {
+    use vibrobox_core::checkpoint::raw;
+    let mut e = Engine::new(EngineConfig::paper_bed(1.0)).unwrap();
+    e.advance(0.05, 100_000).unwrap();
+    let mut s = raw::decode(&e.save_checkpoint().unwrap()).unwrap();
+    let n = s.disks.len() as u32;
+    for k in 0..s.cells.next.len() {
+        s.cells.next[k] = n + 1000 + k as u32;
+    }
+    let forged = raw::encode(&s).unwrap();
+    match Engine::<vibrobox_core::TournamentTree>::load_checkpoint(&forged) {
+        Err(vibrobox_core::Error::Checkpoint(m)) => assert!(m.contains("is not a disk index"), "{m}"),
+        Err(other) => panic!("wrong error: {other}"),
+        Ok(_) => panic!("a checkpoint with forged cell links was accepted"),
+    }
+}
