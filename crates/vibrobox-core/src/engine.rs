@@ -33,7 +33,8 @@ use crate::collision::{collide_disks, collide_wall, Roughness};
 use crate::config::{BoundaryZ, EngineConfig, Neighbours};
 use crate::error::{Error, Result};
 use crate::init::{place_disks, random_velocities, remove_drift, Region};
-use crate::observe::{kinetic, Frame, Measurement, Profiles, TimeSeries};
+use crate::observe::{kinetic, Frame, Measurement, Profiles, TimeSeries, Window};
+use crate::schema::{self, Kind, Table};
 use crate::piston::Piston;
 use crate::restitution::Restitution;
 use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact};
@@ -944,48 +945,74 @@ impl<C: Calendar> Engine<C> {
     }
 
     /// Time-averaged observables with standard errors, over the blocks completed so far, plus
-    /// the run's counters (SPEC §3).
+    /// the run's counters (SPEC §3). The names, kinds and units are those of
+    /// [`schema::OBSERVABLES`](crate::schema::OBSERVABLES), table `Summary`.
     pub fn summary(&self) -> BTreeMap<String, f64> {
-        let (n, width) = (self.n as f64, self.width);
-        let box_area = self.period_z.map(|h| h * width);
-        let mut out = self.measure.estimate(self.now, |w| {
-            let s = w.sums;
-            let tau = w.seconds;
-            let temperature = s.kinetic / s.samples / n;
-            let mut v = vec![
-                ("lid_collision_rate", s.lid_collisions / tau),
-                ("lid_impulse", s.lid_momentum / s.lid_collisions),
-                ("lid_pressure", s.lid_momentum / (tau * width)),
-                ("piston_collision_rate", s.piston_collisions / tau),
-                ("piston_impulse", s.piston_momentum / s.piston_collisions),
-                ("piston_pressure", s.piston_momentum / (tau * width)),
-                ("temperature", temperature),
-                ("rotational_temperature", s.rotational / s.samples / n),
-                ("power_injected", s.piston_work / tau),
-                ("power_dissipated", s.dissipated / tau),
-                ("pair_collision_rate", s.pair_collisions / tau),
-            ];
-            if let Some(a) = box_area {
-                v.push(("virial_pressure", (n * temperature + 0.5 * s.virial / tau) / a));
+        let means: Vec<&'static str> = schema::in_table(Table::Summary).filter(|o| o.kind == Kind::Mean).map(|o| o.name).collect();
+        let mut out = self.measure.estimate(self.now, |w| means.iter().filter_map(|&name| self.mean(name, w).map(|v| (name, v))).collect());
+        for o in schema::in_table(Table::Summary) {
+            match o.kind {
+                Kind::Mean => {}
+                Kind::Count => {
+                    out.insert(o.name.to_string(), self.count(o.name).unwrap_or_else(|| panic!("no count named {}", o.name)) as f64);
+                }
+                // measured_seconds comes with the estimate.
+                Kind::Value if o.name == "simulated_seconds" => {
+                    out.insert(o.name.to_string(), self.now);
+                }
+                Kind::Value => debug_assert!(out.contains_key(o.name), "{}", o.name),
             }
-            v
-        });
-        let c = self.counters;
-        for (k, v) in [
-            ("particles", n),
-            ("events", c.events as f64),
-            ("collisions", c.collisions() as f64),
-            ("pair_collisions", c.pair_collisions as f64),
-            ("piston_collisions", c.piston_collisions as f64),
-            ("lid_collisions", c.lid_collisions as f64),
-            ("tc_elastic_collisions", c.tc_elastic_collisions as f64),
-            ("cell_crossings", c.cell_crossings as f64),
-            ("stale_events", c.stale_events as f64),
-            ("simulated_seconds", self.now),
-        ] {
-            out.insert(k.to_string(), v);
         }
         out
+    }
+
+    /// The event counts of [`schema::OBSERVABLES`](crate::schema::OBSERVABLES), table
+    /// `Counters`, in table order.
+    pub fn counter_values(&self) -> Vec<(&'static str, u64)> {
+        schema::in_table(Table::Counters).map(|o| (o.name, self.count(o.name).unwrap_or_else(|| panic!("no count named {}", o.name)))).collect()
+    }
+
+    /// The count called `name`, if there is one.
+    fn count(&self, name: &str) -> Option<u64> {
+        let c = &self.counters;
+        Some(match name {
+            "particles" => self.n as u64,
+            "events" => c.events,
+            "collisions" => c.collisions(),
+            "pair_collisions" => c.pair_collisions,
+            "piston_collisions" => c.piston_collisions,
+            "lid_collisions" => c.lid_collisions,
+            "wall_collisions" if self.cfg.boundary == BoundaryZ::Walls => c.piston_collisions + c.lid_collisions,
+            "wall_collisions" => 0,
+            "tc_elastic_collisions" => c.tc_elastic_collisions,
+            "cell_crossings" => c.cell_crossings,
+            "stale_events" => c.stale_events,
+            "piston_searches" => c.piston_searches,
+            "samples" => c.samples,
+            _ => return None,
+        })
+    }
+
+    /// The mean called `name` over a window of block sums, if this box has it.
+    fn mean(&self, name: &str, w: Window) -> Option<f64> {
+        let (n, width) = (self.n as f64, self.width);
+        let (s, tau) = (w.sums, w.seconds);
+        let temperature = s.kinetic / s.samples / n;
+        Some(match name {
+            "lid_collision_rate" => s.lid_collisions / tau,
+            "lid_impulse" => s.lid_momentum / s.lid_collisions,
+            "lid_pressure" => s.lid_momentum / (tau * width),
+            "piston_collision_rate" => s.piston_collisions / tau,
+            "piston_impulse" => s.piston_momentum / s.piston_collisions,
+            "piston_pressure" => s.piston_momentum / (tau * width),
+            "temperature" => temperature,
+            "rotational_temperature" => s.rotational / s.samples / n,
+            "power_injected" => s.piston_work / tau,
+            "power_dissipated" => s.dissipated / tau,
+            "pair_collision_rate" => s.pair_collisions / tau,
+            "virial_pressure" => (n * temperature + 0.5 * s.virial / tau) / (self.period_z? * width),
+            _ => panic!("no mean named {name}"),
+        })
     }
 
     /// Bytes of memory held by the engine.

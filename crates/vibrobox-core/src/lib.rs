@@ -7,7 +7,7 @@
 //! - [`calendar`], [`cells`]: the event calendar and the cell grid, each with a slow twin;
 //! - [`init`], [`observe`]: initial state and the time-averaged observables;
 //! - [`engine`]: the event loop that joins them; [`checkpoint`]: its exact save and restore;
-//!   [`config`], [`error`]: its input and failures.
+//!   [`config`], [`error`]: its input and failures; [`schema`]: the table of what it reports.
 #![warn(missing_docs)]
 
 pub mod calendar;
@@ -21,6 +21,7 @@ pub mod init;
 pub mod observe;
 pub mod piston;
 pub mod restitution;
+pub mod schema;
 pub mod toi;
 pub mod vec2;
 

@@ -8,16 +8,48 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use vibrobox_core::{EngineConfig, Error, Frame, Restitution};
+use vibrobox_core::{schema, EngineConfig, Error, Frame, Restitution};
 
-create_exception!(_core, ConfigError, PyValueError, "A configuration value is invalid; the message names the key.");
-create_exception!(_core, EngineError, PyRuntimeError, "The engine failed: stall (watchdog), invariant violation, or internal error.");
+create_exception!(
+    _core,
+    ConfigError,
+    PyValueError,
+    "A configuration value is invalid; the message names the key. Attributes: key (dotted name), value (as given), allowed (what is allowed instead), all str."
+);
+create_exception!(_core, EngineError, PyRuntimeError, "The engine failed: stall (watchdog), invariant violation, refused checkpoint, or internal error.");
+create_exception!(_core, CheckpointError, EngineError, "A checkpoint was refused: not a checkpoint, another format or version, damaged, or inconsistent.");
+create_exception!(
+    _core,
+    StallError,
+    EngineError,
+    "Events kept happening without simulated time advancing (the watchdog). Attributes: time [s], events (int), window [s]."
+);
+create_exception!(_core, InternalError, EngineError, "A bug in vibrobox-core (a Rust panic caught at the boundary); the engine cannot be used further.");
 
+/// The Python exception for an engine error: its class says what went wrong, its attributes
+/// carry the data, its message is the engine's own text.
 fn to_py(e: Error) -> PyErr {
-    match e {
-        Error::Config { .. } => ConfigError::new_err(e.to_string()),
-        _ => EngineError::new_err(e.to_string()),
-    }
+    let msg = e.to_string();
+    Python::attach(|py| {
+        let (err, attrs): (PyErr, Vec<(&str, Py<PyAny>)>) = match e {
+            Error::Config { key, value, allowed } => (
+                ConfigError::new_err(msg),
+                vec![("key", key.into_pyobject(py)?.into_any().unbind()), ("value", value.into_pyobject(py)?.into_any().unbind()), ("allowed", allowed.into_pyobject(py)?.into_any().unbind())],
+            ),
+            Error::Stall { time, events, window } => (
+                StallError::new_err(msg),
+                vec![("time", time.into_pyobject(py)?.into_any().unbind()), ("events", events.into_pyobject(py)?.into_any().unbind()), ("window", window.into_pyobject(py)?.into_any().unbind())],
+            ),
+            Error::Checkpoint(_) => (CheckpointError::new_err(msg), vec![]),
+            Error::Invariant { .. } => (EngineError::new_err(msg), vec![]),
+        };
+        let value = err.value(py);
+        for (k, v) in attrs {
+            value.setattr(k, v)?;
+        }
+        Ok::<PyErr, PyErr>(err)
+    })
+    .unwrap_or_else(|e| e)
 }
 
 fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
@@ -27,7 +59,7 @@ fn panic_message(p: Box<dyn std::any::Any + Send>) -> String {
         .unwrap_or_else(|| "unknown panic".into())
 }
 
-/// Runs `f`, turning a Rust panic into an `EngineError` (a panic never crosses into Python).
+/// Runs `f`, turning a Rust panic into an `InternalError` (a panic never crosses into Python).
 fn guarded<T>(poisoned: &mut bool, f: impl FnOnce() -> Result<T, Error>) -> PyResult<T> {
     if *poisoned {
         return Err(EngineError::new_err("the engine failed earlier and its state cannot be trusted; start a new one"));
@@ -36,7 +68,7 @@ fn guarded<T>(poisoned: &mut bool, f: impl FnOnce() -> Result<T, Error>) -> PyRe
         Ok(r) => r.map_err(to_py),
         Err(p) => {
             *poisoned = true;
-            Err(EngineError::new_err(format!("internal error in vibrobox-core: {}", panic_message(p))))
+            Err(InternalError::new_err(format!("internal error in vibrobox-core: {}", panic_message(p))))
         }
     }
 }
@@ -91,35 +123,21 @@ impl Engine {
         self.inner.end_time()
     }
 
-    /// Event counts since t = 0.
+    /// Event counts since t = 0 (ints), named as in `observables()`, table "counters".
     fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.inner.counters();
         let d = PyDict::new(py);
-        let wall = if self.inner.config().boundary == vibrobox_core::BoundaryZ::Walls { c.piston_collisions + c.lid_collisions } else { 0 };
-        for (k, v) in [
-            ("events", c.events),
-            ("collisions", c.collisions()),
-            ("pair_collisions", c.pair_collisions),
-            ("piston_collisions", c.piston_collisions),
-            ("lid_collisions", c.lid_collisions),
-            ("wall_collisions", wall),
-            ("tc_elastic_collisions", c.tc_elastic_collisions),
-            ("cell_crossings", c.cell_crossings),
-            ("stale_events", c.stale_events),
-            ("piston_searches", c.piston_searches),
-            ("samples", c.samples),
-        ] {
+        for (k, v) in self.inner.counter_values() {
             d.set_item(k, v)?;
         }
         Ok(d)
     }
 
-    /// Time averages with standard errors (`_err` twins) and the run's counters.
+    /// Time averages with standard errors (`_err` twins) and the run's counters, named as in
+    /// `observables()`, table "summary": counts are ints, everything else float.
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        const COUNTS: [&str; 9] = ["particles", "events", "collisions", "pair_collisions", "piston_collisions", "lid_collisions", "tc_elastic_collisions", "cell_crossings", "stale_events"];
         for (k, v) in self.inner.summary() {
-            if COUNTS.contains(&k.as_str()) {
+            if schema::summary_kind(&k) == Some(schema::Kind::Count) {
                 d.set_item(k, v as u64)?;
             } else {
                 d.set_item(k, v)?;
@@ -199,8 +217,9 @@ impl Engine {
         Ok(PyBytes::new(py, &bytes))
     }
 
-    /// An engine continuing exactly from checkpoint bytes; a checkpoint of another format or
-    /// version is refused with an EngineError saying so.
+    /// An engine continuing exactly from checkpoint bytes, after its checksum and a structural
+    /// validation of the whole state; anything else (another format or version, damage, an
+    /// inconsistent state) is refused with a CheckpointError saying what is wrong.
     #[staticmethod]
     fn load_checkpoint(data: &[u8]) -> PyResult<Self> {
         let mut poisoned = false;
@@ -229,13 +248,36 @@ fn restitution<'py>(py: Python<'py>, law_json: &str, speeds: PyReadonlyArray1<'p
     Ok(PyArray1::from_vec(py, r))
 }
 
+/// Every summary value and counter the engine reports: dicts with keys name, kind ("mean",
+/// "count" or "value"; a mean has an `_err` twin in the summary), unit (SI, "" if
+/// dimensionless), description and table ("summary" or "counters").
+#[pyfunction]
+fn observables(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
+    let l = PyList::empty(py);
+    for o in schema::OBSERVABLES {
+        let d = PyDict::new(py);
+        d.set_item("name", o.name)?;
+        d.set_item("kind", o.kind.as_str())?;
+        d.set_item("unit", o.unit)?;
+        d.set_item("description", o.description)?;
+        d.set_item("table", o.table.as_str())?;
+        l.append(d)?;
+    }
+    Ok(l)
+}
+
 /// vibrobox's compiled engine.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
     m.add("EngineError", m.py().get_type::<EngineError>())?;
+    m.add("CheckpointError", m.py().get_type::<CheckpointError>())?;
+    m.add("StallError", m.py().get_type::<StallError>())?;
+    m.add("InternalError", m.py().get_type::<InternalError>())?;
+    m.add("PanicException", m.py().get_type::<pyo3::panic::PanicException>())?;
     m.add_class::<Engine>()?;
     m.add_function(wrap_pyfunction!(restitution, m)?)?;
+    m.add_function(wrap_pyfunction!(observables, m)?)?;
     Ok(())
 }
