@@ -34,6 +34,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 def fake_engine(monkeypatch: pytest.MonkeyPatch):
     """Make vibrobox.Simulation use the pure-Python stand-in engine of tests/fake_core.py."""
     import fake_core
+
     import vibrobox.simulation
 
     module = fake_core.module()

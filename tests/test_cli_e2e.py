@@ -16,10 +16,11 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-import vibrobox as vb
 from support import ROOT, cli_env, requires_core, run_cli
+
+import vibrobox as vb
 from vibrobox._compat import tomllib
-from vibrobox.writers import OUTPUT_FILES
+from vibrobox.io.writers import OUTPUT_FILES
 
 pytestmark = requires_core
 

@@ -6,9 +6,10 @@ import json
 import math
 
 import pytest
-import vibrobox as vb
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import vibrobox as vb
 from vibrobox._compat import tomllib
 from vibrobox.config import MAX_AREA_FRACTION, Config
 

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import vibrobox as vb
 from support import requires_core
+
+import vibrobox as vb
 
 pytestmark = requires_core
 

@@ -8,11 +8,12 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-import vibrobox as vb
 from typer.testing import CliRunner
+
+import vibrobox as vb
 from vibrobox._compat import tomllib
 from vibrobox.cli import app, parse_set
-from vibrobox.writers import OUTPUT_FILES, check_output_dir
+from vibrobox.io.writers import OUTPUT_FILES, check_output_dir
 
 SMALL = {"system": {"layers": 1.0}, "run": {"warmup_periods": 2, "measure_periods": 4,
                                             "samples_per_period": 8, "blocks": 4},

@@ -30,10 +30,12 @@ from typing import Any
 
 import pytest
 import tomli_w
-import vibrobox as vb
 from hypothesis import HealthCheck, event, given, reject, settings
 from hypothesis import strategies as st
 from support import requires_core, run_cli
+from typer.testing import CliRunner
+
+import vibrobox as vb
 from test_fuzz_config import (
     VALUE_KEYS,
     check_error,
@@ -43,10 +45,9 @@ from test_fuzz_config import (
     table_then_key_inside,
     toml_text,
 )
-from typer.testing import CliRunner
 from vibrobox.cli import app, parse_set
 from vibrobox.config import Config
-from vibrobox.writers import OUTPUT_FILES
+from vibrobox.io.writers import OUTPUT_FILES
 
 pytestmark = requires_core
 
@@ -292,7 +293,7 @@ def test_config_errors_on_the_command_line_exit_2(sets: list[str]) -> None:
         assert not out.exists()
 
 
-# ----- a handful of cases as the user runs them ----------------------------------------------------
+# ----- a handful of cases as the user runs them ------------------------------------------------
 
 
 @pytest.mark.parametrize("sets, code, words", [
@@ -325,7 +326,7 @@ def test_subprocess_occupied_directory(tmp_path: Path) -> None:
     assert (out / "keep.txt").read_text() == "mine"
 
 
-# ----- reproductions of the bugs found -------------------------------------------------------------
+# ----- reproductions of the bugs found ---------------------------------------------------------
 
 
 def test_overriding_a_table_then_a_key_in_it_exits_2(tmp_path: Path) -> None:

@@ -36,10 +36,11 @@ from typing import Any
 
 import pytest
 import tomli_w
-import vibrobox as vb
 from hypothesis import HealthCheck, assume, event, given, reject, settings
 from hypothesis import strategies as st
 from support import HAVE_CORE, requires_core
+
+import vibrobox as vb
 from vibrobox.config import Config
 
 # ----- what the outcome may be ---------------------------------------------------------------

@@ -1,8 +1,8 @@
 """The reproduction: exponent fits and the omission rule on synthetic data, and
 `vibrobox reproduce --quick` end to end (the quick tier's versions of the issue's assertions).
 
-The quick runs use the reduced scale of vibrobox.studies.QUICK (20 + 100 periods, few n); they
-do not depend on the full reproduction having been run.
+The quick runs use the reduced scale of vibrobox.reproduction.studies.QUICK (20 + 100 periods,
+few n); they do not depend on the full reproduction having been run.
 """
 
 from __future__ import annotations
@@ -15,9 +15,10 @@ import numpy as np
 import pandas as pd
 import pytest
 from support import requires_core, run_cli
+
 from vibrobox import analysis as an
-from vibrobox import studies
-from vibrobox.figures import restitution_mcnamara_falcon
+from vibrobox.reproduction import studies
+from vibrobox.reproduction.fig1 import restitution
 
 # ----- analysis on synthetic data --------------------------------------------------------------
 
@@ -92,10 +93,13 @@ def test_convergence_table_from_a_time_series() -> None:
     assert (c["T_rel_err"] < 0.01).all()
 
 
+@requires_core
 def test_restitution_law_of_fig1() -> None:
-    assert restitution_mcnamara_falcon(np.array([0.3]))[0] == pytest.approx(0.95)
-    assert restitution_mcnamara_falcon(np.array([1.0]))[0] == pytest.approx(0.703, abs=1e-3)
-    assert restitution_mcnamara_falcon(np.array([0.0]))[0] == 1.0
+    """Fig. 1 draws the engine's own r(v) (through the binding): Eq. (1) with r0 = 0.95 at
+    v0 = 0.3 m/s."""
+    assert restitution(np.array([0.3]))[0] == pytest.approx(0.95)
+    assert restitution(np.array([1.0]))[0] == pytest.approx(0.703, abs=1e-3)
+    assert restitution(np.array([0.0]))[0] == 1.0
 
 
 def test_every_target_has_sweeps_that_validate() -> None:

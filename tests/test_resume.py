@@ -15,7 +15,6 @@ import time
 from pathlib import Path
 
 import pandas as pd
-import pytest
 
 _CLOCK = {"wall_seconds", "collisions_per_second", "events_per_second", "partial"}
 _ARGS = ["--set", "system.layers=1.5", "--set", "run.warmup_periods=20",
@@ -43,7 +42,8 @@ def test_sigterm_then_resume_is_bit_identical(tmp_path: Path) -> None:
         time.sleep(0.05)
     interrupted.send_signal(signal.SIGTERM)
     out, err = interrupted.communicate(timeout=120)
-    assert interrupted.returncode == 130, f"the run was not interrupted (rc {interrupted.returncode}): {err}"
+    assert interrupted.returncode == 130, \
+        f"the run was not interrupted (rc {interrupted.returncode}): {err}"
     assert "--resume" in err
     partial = json.loads((cut / "summary.json").read_text())
     assert partial["partial"] is True

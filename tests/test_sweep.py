@@ -11,8 +11,9 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-import vibrobox as vb
 from support import dask_cluster, requires_core, run_cli
+
+import vibrobox as vb
 from vibrobox import sweep as sw
 from vibrobox.errors import ConfigError
 

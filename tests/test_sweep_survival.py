@@ -13,8 +13,9 @@ import sys
 import time
 from pathlib import Path
 
-import vibrobox as vb
 from support import cli_env, dask_cluster, requires_core
+
+import vibrobox as vb
 from vibrobox import sweep as sw
 
 # Points of about a second each on this machine.
@@ -50,7 +51,8 @@ def test_a_point_failing_twice_is_recorded_and_the_rest_go_on(tmp_path: Path) ->
     assert info["status"] == "failed" and info["attempts"] == sw.MAX_ATTEMPTS == 2
     assert info["error"]["type"] == "EngineError" and "stalled" in info["error"]["message"]
     good = spec.points()[0].id
-    assert json.loads((tmp_path / "out" / "points" / good / "point.json").read_text())["attempts"] == 1
+    good_info = json.loads((tmp_path / "out" / "points" / good / "point.json").read_text())
+    assert good_info["attempts"] == 1
 
 
 @requires_core
@@ -58,7 +60,8 @@ def test_killing_the_sweep_loses_no_finished_point(tmp_path: Path) -> None:
     path = tmp_path / "slow.toml"
     path.write_text(SLOW)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "vibrobox", "sweep", str(path), "--out", str(out),
+    proc = subprocess.Popen([sys.executable, "-m", "vibrobox", "sweep", str(path),
+                             "--out", str(out),
                              "--workers", "1", "--quiet"], env=cli_env(), start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 240

@@ -9,9 +9,9 @@ from __future__ import annotations
 import math
 
 import pytest
+from support import requires_core
 
 import vibrobox as vb
-from support import requires_core
 
 pytestmark = requires_core
 

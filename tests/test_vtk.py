@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from vibrobox.vtk import PvdEntry, particles_vtp, pvd, segment_vtp, write_snapshots
+
+from vibrobox.io.vtk import PvdEntry, particles_vtp, pvd, segment_vtp, write_snapshots
 
 
 def synthetic_snapshot(n: int = 5, time: float = 0.5, piston_z: float = -0.025) -> dict:

@@ -165,6 +165,20 @@ def _floats(text: str | None) -> np.ndarray:
     return np.array((text or "").split(), dtype=float)
 
 
+def _attr(element: ET.Element, name: str) -> str:
+    value = element.get(name)
+    if value is None:
+        raise ValueError(f"VTK file: <{element.tag}> has no attribute {name!r}")
+    return value
+
+
+def _points(root: ET.Element) -> np.ndarray:
+    array = root.find(".//Points/DataArray")
+    if array is None:
+        raise ValueError("VTK file: no <Points> array")
+    return _floats(array.text).reshape(-1, 3)
+
+
 def read_snapshot(point_dir: str | Path, frame: int = -1) -> dict[str, Any]:
     """One snapshot of a point, read back from its VTK files.
 
@@ -179,9 +193,9 @@ def read_snapshot(point_dir: str | Path, frame: int = -1) -> dict[str, Any]:
     if not frames:
         raise FileNotFoundError(f"no snapshots in '{d}'")
     chosen = frames[frame]
-    t = float(chosen.get("timestep"))
-    root = ET.parse(d / chosen.get("file")).getroot()
-    points = _floats(root.find(".//Points/DataArray").text).reshape(-1, 3)
+    t = float(_attr(chosen, "timestep"))
+    root = ET.parse(d / _attr(chosen, "file")).getroot()
+    points = _points(root)
     radius = None
     for arr in root.iter("DataArray"):
         if arr.get("Name") == "radius":
@@ -189,9 +203,9 @@ def read_snapshot(point_dir: str | Path, frame: int = -1) -> dict[str, Any]:
     heights: dict[str, float | None] = {"piston": None, "lid": None}
     for part, name in (("1", "piston"), ("2", "lid")):
         for s in sets:
-            if s.get("part") == part and float(s.get("timestep")) == t:
-                seg = ET.parse(d / s.get("file")).getroot()
-                pts = _floats(seg.find(".//Points/DataArray").text).reshape(-1, 3)
+            if s.get("part") == part and float(_attr(s, "timestep")) == t:
+                seg = ET.parse(d / _attr(s, "file")).getroot()
+                pts = _points(seg)
                 heights[name] = float(pts[0, 1])
     return {"x": points[:, 0], "z": points[:, 1],
             "radius": radius if radius is not None else np.full(len(points), math.nan),

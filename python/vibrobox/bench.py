@@ -22,7 +22,7 @@ from typing import Any
 from vibrobox._version import __version__
 from vibrobox.config import Config
 
-__all__ = ["CASES", "BenchCase", "run_case", "run_all"]
+__all__ = ["CASES", "BenchCase", "run_case"]
 
 
 @dataclass(frozen=True)
@@ -116,13 +116,3 @@ def run_case(case: BenchCase, quick: bool = False) -> dict[str, Any]:
         "quick": quick,
         "vibrobox_version": __version__,
     }
-
-
-def run_all(quick: bool = False, names: list[str] | None = None) -> list[dict[str, Any]]:
-    """Run the named cases (all by default), in order."""
-    selected = names or list(CASES)
-    unknown = [n for n in selected if n not in CASES]
-    if unknown:
-        raise KeyError(f"unknown bench case(s) {', '.join(unknown)} "
-                       f"(known: {', '.join(CASES)})")
-    return [run_case(CASES[n], quick) for n in selected]

@@ -10,22 +10,18 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
 import re
-import tempfile
 import time as _time
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-import numpy as np
-import pandas as pd
-
 from vibrobox._version import __version__
 from vibrobox.config import Config
 from vibrobox.errors import ConfigError, EngineError
+from vibrobox.io.atomic import write_bytes
+from vibrobox.result import Result, profile_frames, py_scalar, snapshot_dict, timeseries_frame
 
 __all__ = ["Simulation", "Result", "ProgressCallback"]
 
@@ -90,50 +86,6 @@ def _as_config(config: Config | str | Path | Mapping[str, Any] | None) -> Config
     raise TypeError(f"expected a Config, a TOML path or a dict, not {type(config).__name__}")
 
 
-@dataclass
-class Result:
-    """What a run measured.
-
-    Attributes:
-        config: the configuration that was run.
-        summary: the engine's summary (time-averaged observables, each ``X`` with its standard
-            error ``X_err`` from block averages; counts; ``simulated_seconds``,
-            ``measured_seconds``) plus ``wall_seconds``, ``collisions_per_second``,
-            ``events_per_second`` (for this run call), ``partial``, ``seed`` and
-            ``vibrobox_version``.
-        timeseries: one row per sample, warm-up included: ``time``, ``piston_phase``,
-            ``piston_z``, ``kinetic_energy``, ``rotational_energy``, ``potential_energy``,
-            ``pair_collisions``, ``lid_momentum``, ``piston_momentum``, ``measuring`` (True
-            for the samples of the measurement window).
-        profiles: time-averaged height profiles: ``z`` (bin centres [m]), ``density`` (number
-            per unit area [1/m^2]), ``kinetic_energy`` (per particle [J]).
-        profiles_phase: phase-resolved profiles in long form: ``phase``, ``z``, ``density``,
-            ``kinetic_energy`` (empty when the run has no phase bins).
-        snapshots: the snapshots taken at ``config.resolved.snapshot_times``, each a dict with
-            ``x``, ``z``, ``vx``, ``vz``, ``omega`` (numpy arrays) and ``time``, ``piston_z``.
-        counters: the engine's event counters at the end of the run.
-    """
-
-    config: Config
-    summary: dict[str, Any]
-    timeseries: pd.DataFrame
-    profiles: pd.DataFrame
-    profiles_phase: pd.DataFrame
-    snapshots: list[dict[str, Any]] = field(default_factory=list)
-    counters: dict[str, int] = field(default_factory=dict)
-
-    @property
-    def partial(self) -> bool:
-        """True when the run stopped before its end time (Ctrl-C)."""
-        return bool(self.summary.get("partial", False))
-
-    def write(self, out_dir: str | Path, *, force: bool = False) -> Path:
-        """Write every output file into ``out_dir`` (see :func:`vibrobox.writers.write_result`)."""
-        from vibrobox.writers import write_result
-
-        return write_result(self, out_dir, force=force)
-
-
 class Simulation:
     """A vibrated bed, ready to run.
 
@@ -190,7 +142,7 @@ class Simulation:
         length N, SI units, z measured from the piston's highest position) and ``time``,
         ``piston_z``."""
         with _engine_errors(self._core):
-            return _snapshot_dict(self._engine.snapshot())
+            return snapshot_dict(self._engine.snapshot())
 
     def check(self) -> None:
         """Verify the engine's invariants (no overlaps, every disk in the box, calendar
@@ -222,19 +174,7 @@ class Simulation:
             "config": self.config.to_toml(),
         }).encode("utf-8")
         blob = _CHECKPOINT_MAGIC + len(header).to_bytes(8, "little") + header + state
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(blob)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
-        return path
+        return write_bytes(path, blob)
 
     @classmethod
     def from_checkpoint(cls, path: str | Path) -> Simulation:
@@ -366,10 +306,10 @@ class Simulation:
 
     def _result(self, start_counts: Mapping[str, int], wall: float, *, partial: bool) -> Result:
         with _engine_errors(self._core):
-            summary = {k: _py(v) for k, v in self._engine.summary().items()}
-            timeseries = _timeseries_frame(self._engine.timeseries())
-            profiles, profiles_phase = _profile_frames(self._engine.profiles())
-            snapshots = [_snapshot_dict(s) for s in self._engine.snapshots()]
+            summary = {k: py_scalar(v) for k, v in self._engine.summary().items()}
+            timeseries = timeseries_frame(self._engine.timeseries())
+            profiles, profiles_phase = profile_frames(self._engine.profiles())
+            snapshots = [snapshot_dict(s) for s in self._engine.snapshots()]
             counters = {k: int(v) for k, v in self._engine.counters().items()}
         collisions = counters.get("collisions", 0) - start_counts.get("collisions", 0)
         events = counters.get("events", 0) - start_counts.get("events", 0)
@@ -384,53 +324,3 @@ class Simulation:
         return Result(config=self.config, summary=summary, timeseries=timeseries,
                       profiles=profiles, profiles_phase=profiles_phase, snapshots=snapshots,
                       counters=counters)
-
-
-def _py(value: Any) -> Any:
-    """numpy scalars to Python numbers, so summaries serialise plainly."""
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-_SNAPSHOT_ARRAYS = ("x", "z", "vx", "vz", "omega")
-
-
-def _snapshot_dict(raw: Mapping[str, Any]) -> dict[str, Any]:
-    snap: dict[str, Any] = {k: np.asarray(raw[k], dtype=np.float64) for k in _SNAPSHOT_ARRAYS}
-    snap["time"] = float(raw["time"])
-    snap["piston_z"] = float(raw["piston_z"])
-    return snap
-
-
-def _timeseries_frame(raw: Mapping[str, Any]) -> pd.DataFrame:
-    frame = pd.DataFrame({k: np.asarray(v) for k, v in raw.items()})
-    if "measuring" in frame:
-        frame["measuring"] = frame["measuring"].astype(bool)
-    return frame
-
-
-def _profile_frames(raw: Mapping[str, Any]) -> tuple[pd.DataFrame, pd.DataFrame]:
-    z = np.asarray(raw["z"], dtype=np.float64)
-    profiles = pd.DataFrame({
-        "z": z,
-        "density": np.asarray(raw["density"], dtype=np.float64),
-        "kinetic_energy": np.asarray(raw["kinetic_energy"], dtype=np.float64),
-    })
-    phase = np.asarray(raw.get("phase", []), dtype=np.float64).reshape(-1)
-    bins = z.size
-    density = np.asarray(raw.get("phase_density", []), dtype=np.float64)
-    energy = np.asarray(raw.get("phase_kinetic_energy", []), dtype=np.float64)
-    if phase.size == 0 or density.size == 0:
-        return profiles, pd.DataFrame({c: pd.Series(dtype=np.float64)
-                                       for c in ("phase", "z", "density", "kinetic_energy")})
-    density = density.reshape(phase.size, bins)
-    energy = energy.reshape(phase.size, bins)
-    profiles_phase = pd.DataFrame({
-        "phase": np.repeat(phase, bins),
-        "z": np.tile(z, phase.size),
-        "density": density.reshape(-1),
-        "kinetic_energy": energy.reshape(-1),
-    })
-    return profiles, profiles_phase
-

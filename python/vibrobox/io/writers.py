@@ -10,7 +10,7 @@ Layout of ``DIR``:
 - ``profiles_phase.parquet``: phase-resolved profiles, long form (``phase``, ``z``,
   ``density``, ``kinetic_energy``; no rows when the run had no phase bins);
 - ``snapshots.pvd`` and ``snapshots/*.vtp``: the snapshots, when any were asked for (see
-  :mod:`vibrobox.vtk`).
+  :mod:`vibrobox.io.vtk`).
 
 An existing non-empty directory is never overwritten unless ``force`` is given. Either way the
 files are first written into a fresh temporary directory next to ``DIR`` and renamed into place
@@ -22,9 +22,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -32,16 +30,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vibrobox.errors import OutputExistsError
-from vibrobox.vtk import write_snapshots
+from vibrobox.io.atomic import replace_dir, temp_dir, write_text
+from vibrobox.io.vtk import write_snapshots
 
 if TYPE_CHECKING:
-    from vibrobox.simulation import Result
+    from vibrobox.result import Result
 
 __all__ = [
+    "OUTPUT_FILES",
     "check_output_dir",
+    "json_text",
+    "jsonable",
+    "write_json",
     "write_result",
     "write_summary",
-    "OUTPUT_FILES",
 ]
 
 #: Files every run writes (snapshot files come in addition when snapshots were asked for).
@@ -72,13 +74,15 @@ def check_output_dir(out_dir: str | Path, *, force: bool = False) -> Path:
     return out
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
+    """``value`` with numpy arrays and scalars as Python lists and numbers, non-finite floats
+    as None (JSON has no NaN)."""
     if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return [_jsonable(v) for v in value.tolist()]
+        return [jsonable(v) for v in value.tolist()]
     if isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
@@ -86,15 +90,24 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+def json_text(value: Any, *, sort_keys: bool = True) -> str:
+    """``value`` as indented JSON text (see :func:`jsonable`)."""
+    return json.dumps(jsonable(value), indent=2, sort_keys=sort_keys, allow_nan=False) + "\n"
+
+
+def write_json(path: Path, value: Any, *, sort_keys: bool = True) -> None:
+    """``value`` as JSON, atomically (non-finite numbers as null)."""
+    write_text(path, json_text(value, sort_keys=sort_keys))
+
+
 def write_summary(path: Path, summary: Mapping[str, Any]) -> None:
     """``summary`` as JSON, keys sorted, non-finite numbers as null."""
-    path.write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=True, allow_nan=False)
-                    + "\n", encoding="utf-8")
+    write_json(path, summary)
 
 
 def _write_files(result: Result, out: Path) -> None:
     cfg = result.config
-    (out / "config.toml").write_text(cfg.to_toml(), encoding="utf-8")
+    write_text(out / "config.toml", cfg.to_toml())
     write_summary(out / "summary.json", result.summary)
     result.timeseries.to_parquet(out / "timeseries.parquet", index=False)
     result.profiles.to_parquet(out / "profiles.parquet", index=False)
@@ -104,12 +117,6 @@ def _write_files(result: Result, out: Path) -> None:
                     width=cfg.system.width, lid_height=lid)
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def write_result(result: Result, out_dir: str | Path, *, force: bool = False) -> Path:
     """Write all of ``result`` into ``out_dir`` (layout in the module docstring).
 
@@ -117,11 +124,8 @@ def write_result(result: Result, out_dir: str | Path, *, force: bool = False) ->
         OutputExistsError: ``out_dir`` exists, is not empty and ``force`` is false.
     """
     out = check_output_dir(out_dir, force=force)
-    parent = out.absolute().parent
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
+    tmp = temp_dir(out)
     try:
-        os.chmod(tmp, 0o777 & ~_umask())
         _write_files(result, tmp)
         _move_into_place(tmp, out, force=force)
     except BaseException:
@@ -137,21 +141,3 @@ def _move_into_place(tmp: Path, out: Path, *, force: bool) -> None:
         if not any(out.iterdir()):
             out.rmdir()
     replace_dir(tmp, out)
-
-
-def replace_dir(tmp: Path, final: Path) -> None:
-    """Rename the finished directory ``tmp`` to ``final``, replacing an old ``final`` if there
-    is one, so that ``final`` is never seen half-written (the old one is restored if the
-    rename fails)."""
-    if not final.exists():
-        os.rename(tmp, final)
-        return
-    old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=final.absolute().parent))
-    old.rmdir()
-    os.rename(final, old)
-    try:
-        os.rename(tmp, final)
-    except BaseException:
-        os.rename(old, final)
-        raise
-    shutil.rmtree(old, ignore_errors=True)

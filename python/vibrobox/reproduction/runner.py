@@ -1,17 +1,19 @@
-"""``vibrobox reproduce``: run (or reuse) the sweeps of a target and draw its figures.
+"""The reproduction's runner: run (or reuse) the sweeps of the targets, then derive each
+target's tables, check its claims and draw its figures.
 
 How it works:
 
 - A target (``fig1`` … ``gamma``, ``convergence``, or ``all``) names the sweeps of
-  :mod:`vibrobox.studies`. Their points run on one dask client, all in one points folder
-  (``RUNS/points``, by default ``OUT/runs/points``), so a point shared by several targets runs
-  once, and a rerun reuses every finished point.
+  :mod:`vibrobox.reproduction.studies`. Their points run on one dask client, all in one points
+  folder (``RUNS/points``, by default ``OUT/runs/points``), so a point shared by several
+  targets runs once, and a rerun reuses every finished point.
 - For each sweep, ``OUT/sweeps/NAME.toml`` records it (``vibrobox sweep`` runs it again) and
   ``OUT/tables/NAME.csv`` / ``.parquet`` hold its results table (one row per point).
-- :mod:`vibrobox.figures` draws each target's figures (``OUT/TARGET.png`` and ``.pdf``) and
-  checks the paper's claims about it; the claims go to ``OUT/claims.json`` and ``OUT/claims.md``
-  (claim, measured, verdict). ``all`` runs the targets one after another, so the figures
-  already drawn survive an interruption.
+- Each target's module (:data:`TARGETS`) derives its tables (``OUT/tables/``), checks the
+  paper's claims about it (they go to ``OUT/claims.json`` and ``OUT/claims.md``: claim,
+  measured, verdict) and draws its figures (``OUT/TARGET.png`` and ``.pdf``); a figure that
+  fails to draw does not lose the target's claims. ``all`` runs the targets one after
+  another, so the figures already drawn survive an interruption.
 - ``OUT/timing.json`` records, per target, the points run and skipped, the wall time of this
   call and the CPU time of every point (summed over the tables, so it counts the runs however
   many calls they took), plus the machine.
@@ -24,18 +26,31 @@ import os
 import platform
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import AbstractContextManager, ExitStack, nullcontext
-from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
-from vibrobox import studies
-from vibrobox.studies import Scale
+from vibrobox.io.atomic import make_dirs, write_text, write_with
+from vibrobox.io.writers import json_text
+from vibrobox.reproduction import (
+    convergence,
+    fig1,
+    fig2,
+    fig3,
+    fig4,
+    gamma,
+    gap,
+    rough,
+    studies,
+    tc,
+    width,
+)
+from vibrobox.reproduction.context import Context, write_derived
 from vibrobox.sweep import (
     POINTS,
     ProgressHook,
-    SweepSpec,
     collect,
     open_client,
     point_status,
@@ -43,33 +58,17 @@ from vibrobox.sweep import (
     write_table,
 )
 
-__all__ = ["TARGET_NAMES", "Context", "machine_description", "reproduce"]
+__all__ = ["TARGETS", "TARGET_NAMES", "machine_description", "reproduce"]
 
 #: Every target, in the order ``all`` runs them.
 TARGET_NAMES: tuple[str, ...] = tuple(studies.TARGETS)
 
 
-@dataclass
-class Context:
-    """What a target's drawing function gets: where things are and the tables of its sweeps."""
-
-    target: str
-    scale: Scale
-    out: Path
-    points_dir: Path
-    sweeps: dict[str, SweepSpec]
-    tables: dict[str, Any]
-    claims: list[dict[str, Any]] = field(default_factory=list)
-
-    def claim(self, claim: str, measured: str, verdict: str, note: str = "",
-              key: str = "") -> None:
-        """Record a claim of the paper with what was measured. ``verdict`` is ``"agrees"``,
-        ``"partly"``, ``"disagrees"`` or ``"n/a"`` (nothing to compare)."""
-        self.claims.append({"target": self.target, "key": key, "claim": claim,
-                            "measured": measured, "verdict": verdict, "note": note})
-
-    def figure_path(self, stem: str) -> Path:
-        return self.out / stem
+#: Each target's module: ``tables(ctx)``, ``claims(ctx, derived)``, ``draw(ctx, derived)``.
+TARGETS: dict[str, ModuleType] = {
+    "fig1": fig1, "fig2": fig2, "fig3": fig3, "fig4": fig4, "convergence": convergence,
+    "tc": tc, "gap": gap, "width": width, "rough": rough, "gamma": gamma,
+}
 
 
 def machine_description() -> dict[str, Any]:
@@ -100,12 +99,7 @@ def _load_json(path: Path, default: Any) -> Any:
 
 
 def _write_json(path: Path, value: Any) -> None:
-    from vibrobox.writers import _jsonable
-
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(_jsonable(value), indent=2, allow_nan=False) + "\n",
-                   encoding="utf-8")
-    os.replace(tmp, path)
+    write_text(path, json_text(value, sort_keys=False))
 
 
 def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
@@ -119,7 +113,7 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
     Args:
         targets: target names, or ``["all"]``.
         out: where figures, tables, sweep files, claims and timing go.
-        quick: the reduced scale (:data:`vibrobox.studies.QUICK`).
+        quick: the reduced scale (:data:`vibrobox.reproduction.studies.QUICK`).
         runs: where the point directories go (default ``OUT/runs``).
         scheduler, workers: as for :func:`vibrobox.sweep.open_client`.
         draw: draw figures and check claims after the runs.
@@ -140,12 +134,12 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
     runs_dir = Path(runs) if runs is not None else out / "runs"
     points_dir = runs_dir / POINTS
     for sub in ("tables", "sweeps"):
-        (out / sub).mkdir(parents=True, exist_ok=True)
-    points_dir.mkdir(parents=True, exist_ok=True)
+        make_dirs(out / sub)
+    make_dirs(points_dir)
     gitignore = out / ".gitignore"
     if runs is None and not gitignore.exists():
-        gitignore.write_text("# raw point directories (time series, profiles): not committed\n"
-                             "runs/\n", encoding="utf-8")
+        write_text(gitignore, "# raw point directories (time series, profiles): not committed\n"
+                              "runs/\n")
 
     timing_path = out / "timing.json"
     timing = _load_json(timing_path, {})
@@ -170,10 +164,9 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
         for target in names:
             specs = specs_by_target[target]
             t0 = time.perf_counter()
-            points = {}
+            points: dict[str, Any] = {}
             for spec in specs:
-                (out / "sweeps" / f"{spec.name}.toml").write_text(spec.to_toml(),
-                                                                   encoding="utf-8")
+                write_text(out / "sweeps" / f"{spec.name}.toml", spec.to_toml())
                 for p in spec.points():
                     points.setdefault(p.id, p)
             report = None
@@ -214,21 +207,7 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
             if draw:
                 ctx = Context(target=target, scale=scale, out=out, points_dir=points_dir,
                               sweeps={s.name: s for s in specs}, tables=tables)
-                try:
-                    from vibrobox import figures
-
-                    figures.draw(ctx)
-                    claims_all = [c for c in claims_all if c.get("target") != target]
-                    claims_all.extend(ctx.claims)
-                    log(f"[{target}] figures drawn, {len(ctx.claims)} claims checked")
-                except Exception as exc:  # noqa: BLE001 - one broken figure must not stop all
-                    log(f"[{target}] drawing failed: {type(exc).__name__}: {exc}")
-                    (out / f"{target}.error.txt").write_text(traceback.format_exc(),
-                                                              encoding="utf-8")
-                else:
-                    err_file = out / f"{target}.error.txt"
-                    if err_file.exists():
-                        err_file.unlink()
+                claims_all = _check_target(ctx, out, claims_all, log)
             _write_json(timing_path, timing)
             order = {t: i for i, t in enumerate(TARGET_NAMES)}
             claims_all.sort(key=lambda c: order.get(c.get("target"), 99))
@@ -238,6 +217,33 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
     _write_cost_tables(out)
     _write_json(timing_path, timing)
     return timing
+
+
+def _check_target(ctx: Context, out: Path, claims_all: list[dict[str, Any]],
+                  log: Callable[[str], None]) -> list[dict[str, Any]]:
+    """Derive the target's tables, check its claims, draw its figures; returns the claims of
+    every target with this one's replaced. A failure is logged and kept in
+    ``OUT/TARGET.error.txt``; it does not stop the other targets."""
+    module = TARGETS[ctx.target]
+    err_file = out / f"{ctx.target}.error.txt"
+    stage = "deriving tables"
+    try:
+        derived = module.tables(ctx)
+        write_derived(ctx, derived)
+        stage = "checking claims"
+        module.claims(ctx, derived)
+        claims_all = [c for c in claims_all if c.get("target") != ctx.target]
+        claims_all.extend(ctx.claims)
+        stage = "drawing"
+        module.draw(ctx, derived)
+        log(f"[{ctx.target}] figures drawn, {len(ctx.claims)} claims checked")
+    except Exception as exc:  # noqa: BLE001 - one broken figure must not stop all
+        log(f"[{ctx.target}] {stage} failed: {type(exc).__name__}: {exc}")
+        write_text(err_file, traceback.format_exc())
+    else:
+        if err_file.exists():
+            err_file.unlink()
+    return claims_all
 
 
 def _write_cost_tables(out: Path) -> None:
@@ -261,14 +267,16 @@ def _write_cost_tables(out: Path) -> None:
                                           cpu_seconds=("cpu_seconds", "sum"),
                                           simulated_seconds=("simulated_seconds", "sum"),
                                           **{c: (c, "sum") for c in counts})
-    by_sweep.reset_index().to_csv(out / "tables" / "cost-by-sweep.csv", index=False)
+    write_with(out / "tables" / "cost-by-sweep.csv",
+               lambda p: by_sweep.reset_index().to_csv(p, index=False))
     distinct = every.drop_duplicates("point_id")
     cols = ["sweep", "point_id", "collisions.law", "collisions.restitution", "system.gravity",
             "system.layers", "system.width", "piston.frequency", "piston.amplitude",
             "run.measure_periods", "cpu_seconds", "wall_seconds", "simulated_seconds",
             *counts, "events_per_second"]
-    distinct.sort_values("cpu_seconds", ascending=False).head(30)[cols].to_csv(
-        out / "tables" / "cost-slowest-points.csv", index=False)
+    slowest = distinct.sort_values("cpu_seconds", ascending=False).head(30)[cols]
+    write_with(out / "tables" / "cost-slowest-points.csv",
+               lambda p: slowest.to_csv(p, index=False))
     total = {"points": len(distinct),
              "cpu_seconds": float(distinct["cpu_seconds"].sum()),
              "events": int(distinct["events"].sum()),
@@ -276,7 +284,7 @@ def _write_cost_tables(out: Path) -> None:
     _write_json(out / "tables" / "cost-total.json", total)
 
 
-def _distinct_tables(tables: dict[str, Any]):
+def _distinct_tables(tables: dict[str, Any]) -> Iterator[Any]:
     """The tables with each point counted once (sweeps of a target may share points)."""
     seen: set[str] = set()
     for table in tables.values():
@@ -293,4 +301,4 @@ def _write_claims_md(path: Path, claims: list[dict[str, Any]]) -> None:
                  c.get("verdict", ""), c.get("note", "")]
         lines.append("| " + " | ".join(str(x).replace("|", "\\|").replace("\n", " ")
                                        for x in cells) + " |")
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text(path, "\n".join(lines) + "\n")

@@ -1,0 +1,77 @@
+"""``vibrobox sweep``: a parameter sweep on dask.distributed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+from rich.text import Text
+
+from vibrobox.cli.common import (
+    ERR,
+    EXIT_ENGINE,
+    EXIT_INTERRUPTED,
+    EXIT_USAGE,
+    OUT,
+    SchedulerOption,
+    WorkersOption,
+    fail,
+)
+from vibrobox.cli.progress import sweep_progress
+from vibrobox.errors import ConfigError
+
+__all__ = ["sweep"]
+
+
+def sweep(
+    sweep_file: Annotated[Path, typer.Argument(help="Sweep file (TOML): base config and grid.")],
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Sweep directory (created; reused on a rerun).")
+    ] = ...,  # type: ignore[assignment]
+    scheduler: SchedulerOption = None,
+    workers: WorkersOption = None,
+    dry_run: Annotated[
+        bool, typer.Option("--dry-run", help="List the points and their state; run nothing.")
+    ] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
+) -> None:
+    """Run a parameter sweep on dask.distributed: one directory per point under DIR/points,
+    then DIR/results.parquet and DIR/results.csv. A rerun skips the finished points."""
+    from vibrobox import sweep as sw
+
+    try:
+        spec = sw.SweepSpec.from_toml(sweep_file)
+        points = spec.points()
+    except ConfigError as exc:
+        raise fail(str(exc), EXIT_USAGE) from None
+    if out.exists() and not out.is_dir():
+        raise fail(f"output path '{out}' exists and is not a directory", EXIT_USAGE)
+    if dry_run:
+        table = Table(title=f"sweep {spec.name}: {len(points)} points")
+        table.add_column("id")
+        for key in spec.swept_keys:
+            table.add_column(key, justify="right")
+        table.add_column("state")
+        for p in points:
+            table.add_row(p.id[:12], *(str(p.overrides.get(k, "")) for k in spec.swept_keys),
+                          sw.point_status(out / sw.POINTS, p.id))
+        OUT.print(table)
+        return
+    try:
+        with sweep_progress(quiet, spec.name) as progress:
+            report, _ = sw.run_sweep(spec, out, scheduler=scheduler, workers=workers,
+                                     progress=progress)
+    except OSError as exc:
+        raise fail(f"sweep failed: {exc}", EXIT_ENGINE) from None
+    if not quiet:
+        OUT.print(f"{report.total} points: {report.skipped} already done, {report.done} run, "
+                   f"{report.failed} failed; wall {report.wall_seconds:.1f} s, "
+                   f"CPU {report.cpu_seconds:.1f} s; results in {out / sw.RESULTS_PARQUET}")
+    for pid, message in report.errors.items():
+        ERR.print(Text(f"failed {pid}: ", style="red") + Text(message), soft_wrap=True)
+    if report.interrupted:
+        raise typer.Exit(EXIT_INTERRUPTED)
+    if report.failed:
+        raise typer.Exit(EXIT_ENGINE)

@@ -1,0 +1,69 @@
+"""Dotted-key overrides (``system.layers = 3``) applied to the keys a config was given."""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from typing import Any
+
+from vibrobox.config.limits import EXCLUSIVE
+from vibrobox.config.messages import Tables
+from vibrobox.errors import ConfigError
+
+__all__ = ["check_dotted", "plain", "set_dotted"]
+
+
+def plain(value: Any) -> Any:
+    """Deep copy with numpy scalars turned into Python numbers (strict validation wants those)."""
+    if isinstance(value, Mapping):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    item = getattr(value, "item", None)
+    if callable(item) and type(value).__module__ == "numpy":
+        return item()
+    return copy.deepcopy(value)
+
+
+def check_dotted(dotted: str, tables: Tables) -> list[str]:
+    """Split a dotted override key, checking it names a key or table of the config."""
+    parts = dotted.split(".")
+    if not dotted or any(not part for part in parts):
+        message = f"override key '{dotted}' is not a dotted key like 'system.layers'"
+        raise ConfigError(message, [(dotted, message)])
+    for depth in range(len(parts)):
+        table = tuple(parts[:depth])
+        if table not in tables:
+            parent = ".".join(table)
+            message = f"unknown key '{dotted}' ({parent} is a value, not a table)"
+            raise ConfigError(message, [(dotted, message)])
+        fields = tables[table].model_fields
+        if parts[depth] not in fields:
+            message = (f"unknown key '{'.'.join(parts[: depth + 1])}' "
+                       f"(allowed: {', '.join(fields)})")
+            raise ConfigError(message, [(dotted, message)])
+    return parts
+
+
+def set_dotted(data: dict[str, Any], dotted: str, value: Any, tables: Tables) -> None:
+    """Set ``dotted`` in the nested ``data``; setting one key of an exclusive pair drops the
+    other."""
+    parts = check_dotted(dotted, tables)
+    node = data
+    for depth, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if not isinstance(child, dict):
+            # The key names a table that an earlier override made a plain value.
+            if part in node:
+                where = ".".join(parts[:depth + 1])
+                message = (f"{where} = {child!r}: is a table of the config; cannot also set "
+                           f"{dotted}")
+                raise ConfigError(message, [(where, message)])
+            child = node[part] = {}
+        node = child
+    leaf = parts[-1]
+    section = ".".join(parts[:-1])
+    for table, first, second in EXCLUSIVE:
+        if section == table and leaf in (first, second):
+            node.pop(second if leaf == first else first, None)
+    node[leaf] = value

@@ -1,0 +1,339 @@
+"""Resolution: the numbers the engine needs, derived from a config (number of disks, lid
+height, run lengths in seconds, snapshot times, the restitution laws), and the checks that
+involve several keys (the disks fit in the box, the lid clears the piston, ...).
+
+:func:`resolve` runs the steps in order, each a function named after what it derives; the first
+problem found raises a :class:`~vibrobox.errors.ConfigError` naming its key. The result is a
+frozen :class:`Resolved` record kept with the config.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from vibrobox.config.limits import (
+    CONFIG_VERSION,
+    DEFAULT_LAYERS,
+    DEFAULT_LID_GAP,
+    DEFAULT_MEASURE_PERIODS,
+    DEFAULT_SAMPLES_PER_PERIOD,
+    DEFAULT_WARMUP_PERIODS,
+    EXCLUSIVE,
+    MAX_AREA_FRACTION,
+    MAX_PARTICLES,
+    MAX_SAMPLES,
+)
+from vibrobox.config.messages import fmt_num, missing, problem
+
+if TYPE_CHECKING:
+    from pydantic import BaseModel
+
+    from vibrobox.config.schema import CollisionsConfig, Config, LawOverride
+
+__all__ = ["Resolved", "resolve", "snapshot_times"]
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """The numbers derived from a config (all SI).
+
+    Attributes:
+        particles: number of disks N.
+        layers: n = N d / L.
+        rest_height: h0 = n d [m].
+        height: lid height h above the piston's highest position (piston-lid), or box height
+            (walls, periodic) [m].
+        has_piston: whether the floor moves (piston-lid boundary with amplitude > 0).
+        amplitude: effective peak-to-peak amplitude (0 without a piston) [m].
+        period: piston period T = 1/f, or None without a piston [s].
+        area_fraction: area fraction of the disks between the piston's lowest position and the
+            lid.
+        warmup_seconds, measure_seconds, sample_interval: run lengths and sampling [s].
+        phase_bins: phase bins for phase-resolved averages (0: none).
+        snapshot_times: the simulated times at which snapshots are taken [s].
+        pair_law, piston_law, lid_law: the restitution laws, in the engine's form.
+        pair_tangential, piston_tangential, lid_tangential: tangential restitutions.
+    """
+
+    particles: int
+    layers: float
+    rest_height: float
+    height: float
+    has_piston: bool
+    amplitude: float
+    period: float | None
+    area_fraction: float
+    warmup_seconds: float
+    measure_seconds: float
+    sample_interval: float
+    phase_bins: int
+    snapshot_times: tuple[float, ...]
+    pair_law: dict[str, Any]
+    piston_law: dict[str, Any]
+    lid_law: dict[str, Any]
+    pair_tangential: float
+    piston_tangential: float
+    lid_tangential: float
+
+    @property
+    def end_time(self) -> float:
+        """Warm-up plus measurement [s]."""
+        return self.warmup_seconds + self.measure_seconds
+
+
+@dataclass(frozen=True)
+class _Disks:
+    particles: int
+    layers: float
+    key: str  # the key that set N, for messages
+    value: Any
+
+
+@dataclass(frozen=True)
+class _Height:
+    height: float
+    key: str
+    value: Any
+
+
+@dataclass(frozen=True)
+class _Piston:
+    amplitude: float
+    has_piston: bool
+    period: float | None
+    no_piston: str  # why there is no piston, for messages
+
+
+def resolve(cfg: Config) -> Resolved:
+    """Derive the engine's numbers from a config and check what involves several keys."""
+    _check_version_and_pairs(cfg)
+    disks = _disks(cfg)
+    height = _height(cfg, disks.layers * cfg.system.diameter)
+    piston = _piston(cfg)
+    area_fraction = _area_fraction(cfg, disks, height.height, piston.amplitude)
+    warmup_seconds = _run_seconds(cfg, piston, "warmup_periods", "warmup_seconds",
+                                  DEFAULT_WARMUP_PERIODS)
+    measure_seconds = _run_seconds(cfg, piston, "measure_periods", "measure_seconds",
+                                   DEFAULT_MEASURE_PERIODS)
+    sample_interval, phase_bins = _sampling(cfg, piston, warmup_seconds + measure_seconds)
+    _check_blocks(cfg, measure_seconds, sample_interval)
+    snapshots = snapshot_times(cfg.output.snapshots, warmup_seconds, measure_seconds,
+                               cfg.piston.frequency if piston.has_piston else None)
+    c = cfg.collisions
+    pair_law, pair_t = _law(c, None)
+    piston_law, piston_t = _law(c, c.piston)
+    lid_law, lid_t = _law(c, c.lid)
+    return Resolved(
+        particles=disks.particles, layers=disks.layers,
+        rest_height=disks.layers * cfg.system.diameter, height=height.height,
+        has_piston=piston.has_piston, amplitude=float(piston.amplitude), period=piston.period,
+        area_fraction=area_fraction, warmup_seconds=warmup_seconds,
+        measure_seconds=measure_seconds, sample_interval=sample_interval, phase_bins=phase_bins,
+        snapshot_times=snapshots, pair_law=pair_law, piston_law=piston_law,
+        lid_law=lid_law, pair_tangential=pair_t, piston_tangential=piston_t,
+        lid_tangential=lid_t,
+    )
+
+
+def _exclusive(table: BaseModel, section: str, first: str, second: str) -> None:
+    if getattr(table, first) is not None and getattr(table, second) is not None:
+        raise problem(f"{section}.{second}", getattr(table, second),
+                      f"give either {section}.{first} or {section}.{second}, not both")
+
+
+def _check_version_and_pairs(cfg: Config) -> None:
+    """The format version; at most one key of each exclusive pair; the engine's counter width."""
+    if cfg.version != CONFIG_VERSION:
+        raise problem("version", cfg.version,
+                      f"must be {CONFIG_VERSION} (the config format this vibrobox reads)")
+    for section, first, second in EXCLUSIVE:
+        _exclusive(getattr(cfg, section), section, first, second)
+    if cfg.run.watchdog_events > 2**63:
+        # The engine counts events in 64 bits.
+        raise problem("run.watchdog_events", cfg.run.watchdog_events, "must be at most 2^63")
+
+
+def _disks(cfg: Config) -> _Disks:
+    """N and n = N d / L from whichever of system.particles and system.layers is given."""
+    s = cfg.system
+    if s.particles is not None:
+        disks = _Disks(particles=s.particles, layers=s.particles * s.diameter / s.width,
+                       key="system.particles", value=s.particles)
+    else:
+        layers = s.layers if s.layers is not None else DEFAULT_LAYERS
+        count = layers * s.width / s.diameter
+        if not math.isfinite(count) or count > MAX_PARTICLES:
+            raise problem("system.layers", layers,
+                          f"gives N = layers * width / diameter = {count:.3g} disks; "
+                          f"at most {MAX_PARTICLES:.0e} are allowed")
+        particles = round_half_up(count)
+        if particles < 1:
+            raise problem("system.layers", layers,
+                          f"gives N = round(layers * width / diameter) = {particles} disks; "
+                          f"must give at least 1")
+        disks = _Disks(particles=particles, layers=layers, key="system.layers", value=layers)
+    if s.width < 3 * s.diameter:
+        raise problem("system.width", s.width,
+                      f"must be >= 3 diameters ({fmt_num(3 * s.diameter)} m)")
+    return disks
+
+
+def _height(cfg: Config, rest_height: float) -> _Height:
+    """The lid (or box) height from boundary.height or h0 + boundary.lid_gap."""
+    s, b = cfg.system, cfg.boundary
+    if b.height is not None:
+        h = _Height(height=b.height, key="boundary.height", value=b.height)
+    else:
+        gap = b.lid_gap if b.lid_gap is not None else DEFAULT_LID_GAP
+        h = _Height(height=rest_height + gap, key="boundary.lid_gap", value=gap)
+    if b.z == "periodic" and not h.height >= 3 * s.diameter:
+        raise problem(h.key, h.value, f"gives a box height h = {fmt_num(h.height)} m; must be at "
+                                      f"least 3 diameters ({fmt_num(3 * s.diameter)} m) when "
+                                      f"periodic in z")
+    if not h.height >= s.diameter:
+        where = ("puts the lid at h = h0 + lid_gap" if h.key == "boundary.lid_gap"
+                 else "puts the lid at h")
+        where += f" = {fmt_num(h.height)} m"
+        above = ("above the piston's highest position" if b.z == "piston-lid"
+                 else "above the bottom of the box")
+        raise problem(h.key, h.value, f"{where} {above}; must be at least one diameter "
+                                      f"({fmt_num(s.diameter)} m)")
+    return h
+
+
+def _piston(cfg: Config) -> _Piston:
+    """The effective amplitude (0 for a box without a piston) and the period."""
+    b, p = cfg.boundary, cfg.piston
+    if b.z == "piston-lid":
+        amplitude = p.amplitude
+    else:
+        if "amplitude" in p.model_fields_set and p.amplitude != 0:
+            raise problem("piston.amplitude", p.amplitude,
+                          f'must be 0 (or left out) when boundary.z = "{b.z}": '
+                          f"that box has no piston")
+        amplitude = 0.0
+    if amplitude > 0 and not p.frequency > 0:
+        raise problem("piston.frequency", p.frequency, "must be > 0 when piston.amplitude > 0")
+    has_piston = amplitude > 0
+    no_piston = (f'there is no piston (boundary.z = "{b.z}")' if b.z != "piston-lid"
+                 else "there is no piston (piston.amplitude = 0)")
+    return _Piston(amplitude=amplitude, has_piston=has_piston,
+                   period=1.0 / p.frequency if has_piston else None, no_piston=no_piston)
+
+
+def _area_fraction(cfg: Config, disks: _Disks, height: float, amplitude: float) -> float:
+    """The area fraction at rest, checked against :data:`MAX_AREA_FRACTION`."""
+    s = cfg.system
+    region = s.width * (height + amplitude)
+    area_fraction = disks.particles * math.pi * s.diameter**2 / 4 / region
+    if not area_fraction < MAX_AREA_FRACTION:
+        raise problem(disks.key, disks.value,
+                      f"{disks.particles} disks would cover an area fraction "
+                      f"{area_fraction:.3g} of the box between the piston's lowest position and "
+                      f"the lid ({fmt_num(s.width)} m x {fmt_num(height + amplitude)} m); "
+                      f"must be < {MAX_AREA_FRACTION}")
+    return area_fraction
+
+
+def _run_seconds(cfg: Config, piston: _Piston, periods_key: str, seconds_key: str,
+                 default_periods: float) -> float:
+    """A run length in seconds, from run.*_seconds or run.*_periods (which need a piston)."""
+    run = cfg.run
+    given_seconds = getattr(run, seconds_key)
+    given_periods = getattr(run, periods_key)
+    if given_seconds is not None:
+        return float(given_seconds)
+    if not piston.has_piston:
+        if given_periods is not None:
+            raise problem(f"run.{periods_key}", given_periods,
+                          f"{piston.no_piston}, so give the length in seconds: "
+                          f"run.{seconds_key}")
+        raise missing(f"run.{seconds_key}", f"{piston.no_piston}, so run lengths are given in "
+                                            f"seconds")
+    periods = given_periods if given_periods is not None else default_periods
+    return float(periods) / cfg.piston.frequency
+
+
+def _sampling(cfg: Config, piston: _Piston, end_time: float) -> tuple[float, int]:
+    """The sample interval and the number of phase bins (0 when sampling is in seconds)."""
+    run = cfg.run
+    if run.sample_interval is not None:
+        sample_interval, phase_bins = float(run.sample_interval), 0
+    elif piston.has_piston:
+        spp = run.samples_per_period or DEFAULT_SAMPLES_PER_PERIOD
+        sample_interval, phase_bins = 1.0 / (cfg.piston.frequency * spp), spp
+    elif run.samples_per_period is not None:
+        raise problem("run.samples_per_period", run.samples_per_period,
+                      f"{piston.no_piston}, so give the sampling in seconds: "
+                      f"run.sample_interval")
+    else:
+        raise missing("run.sample_interval",
+                      f"{piston.no_piston}, so sampling is given in seconds")
+    if end_time / sample_interval > MAX_SAMPLES:
+        key = "run.sample_interval" if run.sample_interval is not None else "run.samples_per_period"
+        raise problem(key, run.sample_interval or run.samples_per_period or
+                      DEFAULT_SAMPLES_PER_PERIOD,
+                      f"gives more than {MAX_SAMPLES:.0e} samples over the run; sample less often")
+    return sample_interval, phase_bins
+
+
+def _check_blocks(cfg: Config, measure_seconds: float, sample_interval: float) -> None:
+    """Every block of the measurement holds at least one sample."""
+    samples = math.floor(measure_seconds / sample_interval * (1 + 1e-12))
+    if cfg.run.blocks > samples:
+        raise problem("run.blocks", cfg.run.blocks,
+                      f"the measurement holds only {samples} samples; must be <= {samples}")
+
+
+def _law(table: CollisionsConfig, override: LawOverride | None) -> tuple[dict[str, Any], float]:
+    """A wall's restitution law in the engine's form, and its tangential restitution."""
+    def get(name: str) -> Any:
+        if override is not None and getattr(override, name) is not None:
+            return getattr(override, name)
+        return getattr(table, name)
+
+    law = get("law")
+    if law == "mcnamara-falcon":
+        form: dict[str, Any] = {"law": law, "r0": get("r0"), "v0": get("v0")}
+    else:
+        form = {"law": law, "restitution": get("restitution")}
+    return form, get("tangential_restitution")
+
+
+def round_half_up(x: float) -> int:
+    """``x`` rounded to the nearest integer, halves up."""
+    return int(math.floor(x + 0.5))
+
+
+def snapshot_times(count: int, warmup: float, measure: float,
+                    frequency: float | None) -> tuple[float, ...]:
+    """``count`` times spread evenly over the measurement window [warmup, warmup + measure].
+
+    With a piston the times are its lowest points, the multiples of T = 1/f (t = 0 is a lowest
+    point), evenly spaced in the number of periods and including the first and last lowest
+    points of the window; a single snapshot is taken at the last one. Without a piston the times
+    are evenly spaced from the start to the end of the measurement (a single one: at the end).
+    """
+    if count == 0:
+        return ()
+    end = warmup + measure
+    if frequency is None:
+        if count == 1:
+            return (end,)
+        return tuple(warmup + measure * k / (count - 1) for k in range(count))
+    eps = 1e-9
+    first = math.ceil(warmup * frequency - eps)
+    last = math.floor(end * frequency + eps)
+    available = last - first + 1
+    if count > available:
+        raise problem("output.snapshots", count,
+                       f"the measurement contains only {max(available, 0)} lowest points of the "
+                       f"piston (one per period); must be <= {max(available, 0)}")
+    if count == 1:
+        periods = [last]
+    else:
+        periods = [round_half_up(first + (last - first) * k / (count - 1))
+                   for k in range(count)]
+    return tuple(min(max(m / frequency, warmup), end) for m in periods)

@@ -1,0 +1,377 @@
+"""The config file's schema: one frozen, strict pydantic model per TOML table, and
+:class:`Config`, which remembers the keys it was given and writes itself out in full.
+
+Each table forbids unknown keys and coercion, so an unknown key or a value of the wrong type is
+an error, never silently ignored. Validation ends by resolving the config
+(:func:`vibrobox.config.resolve.resolve`), so a :class:`Config` that exists is valid."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Literal
+
+import tomli_w
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
+
+from vibrobox._compat import tomllib
+from vibrobox._version import __version__
+from vibrobox.config.limits import (
+    CONFIG_VERSION,
+    DEFAULT_LAYERS,
+    DEFAULT_LID_GAP,
+    DEFAULT_MEASURE_PERIODS,
+    DEFAULT_SAMPLES_PER_PERIOD,
+    DEFAULT_WARMUP_PERIODS,
+    MAX_PARTICLES,
+    BoundaryKind,
+    LawName,
+)
+from vibrobox.config.messages import allowed_text, config_error, fmt_num
+from vibrobox.config.overrides import plain, set_dotted
+from vibrobox.config.resolve import Resolved, resolve
+from vibrobox.errors import ConfigError
+
+__all__ = [
+    "BoundaryConfig",
+    "CollisionsConfig",
+    "Config",
+    "InitialConfig",
+    "LawOverride",
+    "OutputConfig",
+    "PistonConfig",
+    "RunConfig",
+    "SystemConfig",
+    "TABLES",
+]
+
+
+def _num(default: Any, description: str, *, gt: float | None = None, ge: float | None = None,
+         lt: float | None = None, le: float | None = None) -> Any:
+    """A numeric field whose allowed range is also kept as text for error messages."""
+    return Field(default, description=description, gt=gt, ge=ge, lt=lt, le=le,
+                 json_schema_extra={"allowed": allowed_text(gt, ge, lt, le)})
+
+
+class _Table(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+
+class SystemConfig(_Table):
+    """``[system]``: the disks and the box width."""
+
+    layers: float | None = _num(None, "number of layers n = N d / L (default 2.0)", gt=0)
+    particles: int | None = _num(None, "number of disks N (exclusive with layers)", ge=1,
+                                  le=MAX_PARTICLES)
+    diameter: float = _num(0.002, "disk diameter d [m]", gt=0)
+    mass: float = _num(3e-5, "disk mass m [kg]", gt=0)
+    width: float = _num(0.20, "box width L, periodic in x [m]", gt=0)
+    gravity: float = Field(9.8, description="gravitational acceleration along -z [m/s^2]")
+
+
+class BoundaryConfig(_Table):
+    """``[boundary]``: what closes the box in z."""
+
+    z: BoundaryKind = Field("piston-lid", description="piston-lid, walls or periodic")
+    lid_gap: float | None = Field(None, description="h - h0 [m] (default 0.015)")
+    height: float | None = _num(None, "lid height h, or box height [m]", gt=0)
+
+
+class PistonConfig(_Table):
+    """``[piston]``: the vibrating floor (piston-lid boundary only)."""
+
+    amplitude: float = _num(0.025, "peak-to-peak amplitude A [m]", ge=0)
+    frequency: float = _num(20.0, "frequency f [Hz]", ge=0)
+    waveform: Literal["two-parabola"] = Field("two-parabola", description="piston motion")
+
+
+class LawOverride(_Table):
+    """``[collisions.piston]`` / ``[collisions.lid]``: any key given replaces the pair value."""
+
+    law: LawName | None = Field(None, description="restitution law")
+    r0: float | None = _num(None, "r(v0) of the McNamara-Falcon law", gt=0, le=1)
+    v0: float | None = _num(None, "crossover speed v0 of the McNamara-Falcon law [m/s]", gt=0)
+    restitution: float | None = _num(None, "constant restitution", gt=0, le=1)
+    tangential_restitution: float | None = _num(None, "tangential restitution", ge=-1, le=1)
+
+
+class CollisionsConfig(_Table):
+    """``[collisions]``: the restitution laws and the TC model."""
+
+    law: LawName = Field("mcnamara-falcon", description="mcnamara-falcon or constant")
+    r0: float = _num(0.95, "r(v0) of the McNamara-Falcon law", gt=0, le=1)
+    v0: float = _num(0.3, "crossover speed v0 of the McNamara-Falcon law [m/s]", gt=0)
+    restitution: float = _num(0.95, "restitution when law = constant", gt=0, le=1)
+    tangential_restitution: float = _num(-1.0, "tangential restitution r_t (-1: smooth)",
+                                         ge=-1, le=1)
+    contact_time: float = _num(1e-5, "TC model contact time t_c [s] (0 disables)", ge=0)
+    piston: LawOverride = Field(default_factory=LawOverride)
+    lid: LawOverride = Field(default_factory=LawOverride)
+
+
+class InitialConfig(_Table):
+    """``[initial]``: the starting state."""
+
+    speed: float = _num(0.5, "initial speed of every disk, random directions [m/s]", ge=0)
+
+
+class RunConfig(_Table):
+    """``[run]``: how long to run and how often to sample."""
+
+    warmup_periods: float | None = _num(None, "warm-up length in piston periods (default 50)",
+                                        ge=0)
+    warmup_seconds: float | None = _num(None, "warm-up length [s]", ge=0)
+    measure_periods: float | None = _num(None, "measurement length in periods (default 200)",
+                                         gt=0)
+    measure_seconds: float | None = _num(None, "measurement length [s]", gt=0)
+    samples_per_period: int | None = _num(None, "samples per piston period (default 32)", ge=1,
+                                           le=10_000)
+    sample_interval: float | None = _num(None, "time between samples [s]", gt=0)
+    blocks: int = _num(20, "blocks for the standard errors", ge=2, le=10_000)
+    watchdog_events: int = _num(1_000_000, "watchdog: max events within watchdog_seconds",
+                                ge=1000)
+    watchdog_seconds: float = _num(1e-9, "watchdog: simulated time window [s]", gt=0)
+
+
+class OutputConfig(_Table):
+    """``[output]``: what is recorded besides the summary and time series."""
+
+    snapshots: int = _num(0, "number of snapshots over the measurement", ge=0)
+    profile_bins: int = _num(50, "height bins of the profiles", ge=1, le=100_000)
+
+
+#: The model of each table, by its dotted path, for error messages and overrides.
+TABLES: dict[tuple[str, ...], type[BaseModel]] = {}
+
+
+class Config(_Table):
+    """A validated vibrobox configuration.
+
+    Build one with :meth:`from_toml`, :meth:`from_toml_str`, :meth:`from_dict` or
+    :meth:`default`; derive variants with :meth:`with_overrides`. Configs are immutable.
+    """
+
+    version: int = Field(CONFIG_VERSION, description="config format version (must be 1)")
+    seed: int = _num(1, "random seed", ge=0, le=2**64 - 1)
+    vibrobox_version: str | None = Field(
+        None, description="informational: the vibrobox that wrote a resolved config")
+    system: SystemConfig = Field(default_factory=SystemConfig)
+    boundary: BoundaryConfig = Field(default_factory=BoundaryConfig)
+    piston: PistonConfig = Field(default_factory=PistonConfig)
+    collisions: CollisionsConfig = Field(default_factory=CollisionsConfig)
+    initial: InitialConfig = Field(default_factory=InitialConfig)
+    run: RunConfig = Field(default_factory=RunConfig)
+    output: OutputConfig = Field(default_factory=OutputConfig)
+
+    _resolved: Resolved = PrivateAttr()
+
+    @model_validator(mode="after")
+    def _check_and_resolve(self) -> Config:
+        self._resolved = resolve(self)
+        return self
+
+    # ----- construction -------------------------------------------------------------------
+
+    @classmethod
+    def default(cls) -> Config:
+        """The paper's bed: n = 2 layers of 2 mm disks, L = 20 cm, A = 25 mm, f = 20 Hz, r(v)."""
+        return cls.from_dict({})
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Config:
+        """Validate a nested mapping shaped like the TOML file.
+
+        Raises:
+            ConfigError: naming the dotted key of every problem.
+        """
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"a config must be a table, not {type(data).__name__}")
+        try:
+            return cls.model_validate(plain(data))
+        except ValidationError as exc:
+            raise config_error(exc, TABLES) from None
+
+    @classmethod
+    def from_toml_str(cls, text: str, source: str = "<string>") -> Config:
+        """Parse and validate TOML text (``source`` names it in error messages)."""
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{source}: not valid TOML: {exc}") from None
+        except RecursionError:
+            raise ConfigError(f"{source}: not a usable config: nested too deeply") from None
+        try:
+            return cls.from_dict(data)
+        except RecursionError:
+            raise ConfigError(f"{source}: not a usable config: nested too deeply") from None
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Config:
+        """Read, parse and validate a TOML config file."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ConfigError(f"cannot read config file '{path}': {exc.strerror or exc}") from None
+        except UnicodeDecodeError as exc:
+            raise ConfigError(f"{path}: not UTF-8 text: {exc}") from None
+        return cls.from_toml_str(text, source=str(path))
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> Config:
+        """A new config with dotted keys replaced, e.g. ``{"system.layers": 3}``.
+
+        The overrides apply to the keys this config was given, not to its resolved form: setting
+        one key of an exclusive pair (``system.particles``) drops the other (``system.layers``),
+        and setting ``collisions.law`` also changes the piston's and lid's laws unless
+        ``[collisions.piston]`` or ``[collisions.lid]`` give their own.
+
+        Raises:
+            ConfigError: for an unknown key or an invalid value.
+        """
+        data = self.input_dict()
+        for dotted, value in overrides.items():
+            set_dotted(data, dotted, plain(value), TABLES)
+        return Config.from_dict(data)
+
+    # ----- output ---------------------------------------------------------------------------
+
+    @property
+    def resolved(self) -> Resolved:
+        """The derived numbers (number of disks, lid height, run lengths, ...)."""
+        return self._resolved
+
+    def input_dict(self) -> dict[str, Any]:
+        """The keys this config was given, as a nested dict (without ``vibrobox_version``)."""
+        return self.model_dump(exclude_unset=True, exclude_none=True,
+                               exclude={"vibrobox_version"})
+
+    def to_dict(self) -> dict[str, Any]:
+        """The complete resolved config as a nested dict: every default filled in, one key of
+        each exclusive pair (the one in use), the effective piston amplitude, and
+        ``vibrobox_version``. Feeding it back to :meth:`from_dict` gives the same config."""
+        r = self._resolved
+        s, b, p, c, run = self.system, self.boundary, self.piston, self.collisions, self.run
+        system: dict[str, Any] = (
+            {"particles": s.particles} if s.particles is not None
+            else {"layers": float(s.layers if s.layers is not None else DEFAULT_LAYERS)}
+        )
+        system.update(diameter=s.diameter, mass=s.mass, width=s.width, gravity=s.gravity)
+        boundary: dict[str, Any] = {"z": b.z}
+        if b.height is not None:
+            boundary["height"] = b.height
+        else:
+            boundary["lid_gap"] = b.lid_gap if b.lid_gap is not None else DEFAULT_LID_GAP
+        collisions: dict[str, Any] = {
+            "law": c.law, "r0": c.r0, "v0": c.v0, "restitution": c.restitution,
+            "tangential_restitution": c.tangential_restitution, "contact_time": c.contact_time,
+        }
+        for name in ("piston", "lid"):
+            given = getattr(c, name).model_dump(exclude_none=True)
+            if given:
+                collisions[name] = given
+        run_table: dict[str, Any] = {}
+        run_table.update(_pick(run, "warmup_periods", "warmup_seconds", r.has_piston,
+                               DEFAULT_WARMUP_PERIODS))
+        run_table.update(_pick(run, "measure_periods", "measure_seconds", r.has_piston,
+                               DEFAULT_MEASURE_PERIODS))
+        if run.sample_interval is not None:
+            run_table["sample_interval"] = run.sample_interval
+        else:
+            run_table["samples_per_period"] = (run.samples_per_period
+                                               or DEFAULT_SAMPLES_PER_PERIOD)
+        run_table.update(blocks=run.blocks, watchdog_events=run.watchdog_events,
+                         watchdog_seconds=run.watchdog_seconds)
+        return {
+            "vibrobox_version": __version__,
+            "version": self.version,
+            "seed": self.seed,
+            "system": system,
+            "boundary": boundary,
+            "piston": {"amplitude": r.amplitude, "frequency": p.frequency,
+                       "waveform": p.waveform},
+            "collisions": collisions,
+            "initial": {"speed": self.initial.speed},
+            "run": run_table,
+            "output": {"snapshots": self.output.snapshots,
+                       "profile_bins": self.output.profile_bins},
+        }
+
+    def to_toml(self) -> str:
+        """The complete resolved config as TOML text (see :meth:`to_dict`), headed by comments
+        that list the derived numbers."""
+        r = self._resolved
+        lines = [
+            "# vibrobox configuration, fully resolved: every default is written out.",
+            f"# derived: N = {r.particles} disks, n = {fmt_num(r.layers)} layers, "
+            f"h0 = {fmt_num(r.rest_height)} m, h = {fmt_num(r.height)} m, "
+            f"area fraction {r.area_fraction:.3f}",
+            f"# derived: warm-up {fmt_num(r.warmup_seconds)} s, measurement "
+            f"{fmt_num(r.measure_seconds)} s, sample interval {fmt_num(r.sample_interval)} s"
+            + (f", period T = {fmt_num(r.period)} s" if r.period is not None else ""),
+        ]
+        if r.snapshot_times:
+            lines.append("# derived: snapshot times [s] = "
+                         + ", ".join(fmt_num(t) for t in r.snapshot_times))
+        return "\n".join(lines) + "\n\n" + tomli_w.dumps(self.to_dict())
+
+    def engine_config(self) -> dict[str, Any]:
+        """The dict the engine takes (pass it as ``json.dumps(cfg.engine_config())``)."""
+        r = self._resolved
+        s, c = self.system, self.collisions
+        return {
+            "seed": self.seed,
+            "particles": r.particles,
+            "diameter": s.diameter,
+            "mass": s.mass,
+            "width": s.width,
+            "gravity": s.gravity,
+            "boundary": self.boundary.z,
+            "height": r.height,
+            "amplitude": r.amplitude,
+            "frequency": self.piston.frequency,
+            "pair_law": dict(r.pair_law),
+            "piston_law": dict(r.piston_law),
+            "lid_law": dict(r.lid_law),
+            "pair_tangential_restitution": r.pair_tangential,
+            "piston_tangential_restitution": r.piston_tangential,
+            "lid_tangential_restitution": r.lid_tangential,
+            "contact_time": c.contact_time,
+            "initial_speed": self.initial.speed,
+            "warmup_seconds": r.warmup_seconds,
+            "measure_seconds": r.measure_seconds,
+            "sample_interval": r.sample_interval,
+            "phase_bins": r.phase_bins,
+            "snapshot_times": list(r.snapshot_times),
+            "profile_bins": self.output.profile_bins,
+            "blocks": self.run.blocks,
+            "watchdog_events": self.run.watchdog_events,
+            "watchdog_seconds": self.run.watchdog_seconds,
+        }
+
+    def engine_json(self) -> str:
+        """:meth:`engine_config` as the JSON text the engine's constructor takes."""
+        return json.dumps(self.engine_config())
+
+
+_MODELS: dict[tuple[str, ...], type[BaseModel]] = {
+    (): Config,
+    ("system",): SystemConfig,
+    ("boundary",): BoundaryConfig,
+    ("piston",): PistonConfig,
+    ("collisions",): CollisionsConfig,
+    ("collisions", "piston"): LawOverride,
+    ("collisions", "lid"): LawOverride,
+    ("initial",): InitialConfig,
+    ("run",): RunConfig,
+    ("output",): OutputConfig,
+}
+TABLES.update(_MODELS)
+
+
+def _pick(run: RunConfig, periods_key: str, seconds_key: str, has_piston: bool,
+          default_periods: float) -> dict[str, float]:
+    if getattr(run, seconds_key) is not None:
+        return {seconds_key: getattr(run, seconds_key)}
+    value = getattr(run, periods_key)
+    return {periods_key: float(value if value is not None else default_periods)}

@@ -1,0 +1,80 @@
+"""Parameter sweeps: a grid of configs run on dask.distributed, one directory per point.
+
+How it works:
+
+- :mod:`~vibrobox.sweep.spec`: a sweep file (TOML, see ``docs/sweeps.md``) names a base config
+  (a path or an inline table), fixed overrides (``[set]``), a cartesian product (``[grid]``) and
+  zipped lists (``[[zip]]``) over dotted config keys. :meth:`SweepSpec.points` expands it into
+  validated configs.
+- :mod:`~vibrobox.sweep.identity`: a point is identified by its *statepoint*, the complete
+  resolved config as a nested dict (every default filled in, ``vibrobox_version`` left out).
+  Its id is the md5 of the statepoint's JSON with sorted keys (the rule signac uses for its job
+  ids), so ``points/`` is laid out like a signac workspace, and two sweeps that contain the same
+  config share its directory.
+- :mod:`~vibrobox.sweep.run`: :func:`run_points` submits the points that are not finished to a
+  dask cluster (a LocalCluster of one worker process per core by default, or an existing
+  scheduler). Workers only compute: each task builds the config, runs it, and sends the
+  :class:`~vibrobox.result.Result` back.
+- :mod:`~vibrobox.sweep.store`: the client writes each point's directory atomically (a
+  temporary name in ``points/``, renamed into place when complete), so the workers need no
+  shared file system and a directory named by an id is always whole. A point that raises (or
+  whose worker dies) gets a directory with its config, its statepoint and ``point.json``
+  holding the error; the sweep goes on. A rerun skips finished points and runs the failed and
+  missing ones again.
+- :mod:`~vibrobox.sweep.table`: :func:`collect` turns the point directories into one table (one
+  row per point: parameters, every summary value with its error, timings), written as
+  ``results.parquet`` and ``results.csv``; :func:`load_sweep` reads it back.
+"""
+
+from vibrobox.sweep.identity import point_id, statepoint
+from vibrobox.sweep.run import (
+    MAX_ATTEMPTS,
+    ProgressHook,
+    SweepProgress,
+    SweepReport,
+    estimated_cost,
+    open_client,
+    run_points,
+    run_sweep,
+)
+from vibrobox.sweep.spec import SWEEP_VERSION, SweepPoint, SweepSpec
+from vibrobox.sweep.store import POINT_FILE, POINTS, STATEPOINT_FILE, SWEEP_FILE, point_status
+from vibrobox.sweep.table import (
+    PARAMETER_COLUMNS,
+    RESULTS_CSV,
+    RESULTS_PARQUET,
+    SUMMARY_COLUMNS,
+    collect,
+    load_sweep,
+    parameters,
+    write_table,
+)
+
+__all__ = [
+    "MAX_ATTEMPTS",
+    "PARAMETER_COLUMNS",
+    "POINTS",
+    "POINT_FILE",
+    "RESULTS_CSV",
+    "RESULTS_PARQUET",
+    "STATEPOINT_FILE",
+    "SUMMARY_COLUMNS",
+    "SWEEP_FILE",
+    "SWEEP_VERSION",
+    "ProgressHook",
+    "SweepPoint",
+    "SweepProgress",
+    "SweepReport",
+    "SweepSpec",
+    "collect",
+    "estimated_cost",
+    "load_sweep",
+    "open_client",
+    "parameters",
+    "point_id",
+    "point_status",
+    "run_points",
+    "run_sweep",
+    "statepoint",
+    "write_table",
+]

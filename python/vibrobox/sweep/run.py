@@ -1,0 +1,304 @@
+"""Running sweep points on dask.distributed.
+
+:func:`run_points` submits the points that are not finished to a dask cluster (a LocalCluster
+of one worker process per core by default, or an existing scheduler), longest first. Workers
+only compute: each task builds the config, runs it, and sends the :class:`~vibrobox.result.Result`
+back (or the error, as data); the client writes the point directories
+(:mod:`vibrobox.sweep.store`), so the workers need no shared file system. A point that raises
+(or whose worker dies) is tried once more, then recorded as failed; the sweep goes on. A rerun
+skips finished points and runs the failed and missing ones again."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import socket
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from vibrobox.config import Config
+from vibrobox.io.atomic import write_text
+from vibrobox.sweep.spec import SweepPoint, SweepSpec
+from vibrobox.sweep.store import POINTS, SWEEP_FILE, point_status, write_point
+from vibrobox.sweep.table import collect, write_table
+
+__all__ = ["MAX_ATTEMPTS", "ProgressHook", "SweepProgress", "SweepReport", "estimated_cost",
+           "open_client", "run_points", "run_sweep"]
+
+
+def _run_point(config: dict[str, Any]) -> dict[str, Any]:
+    """The task a worker runs: build the config, run it, send back the Result (or the error).
+
+    Errors are caught here and returned as data so that they reach the client whatever their
+    class (an exception that cannot be unpickled would be lost).
+    """
+    from vibrobox.simulation import Simulation
+
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    try:
+        result = Simulation(Config.from_dict(config)).run()
+        error = None
+    except BaseException as exc:
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        result = None
+        error = {"type": type(exc).__name__, "message": str(exc),
+                 "traceback": traceback.format_exc()}
+    return {"result": result, "error": error, "worker": worker,
+            "cpu_seconds": time.process_time() - cpu0,
+            "task_seconds": time.perf_counter() - wall0}
+
+
+def estimated_cost(cfg: Config) -> float:
+    """A rough relative cost of a run: disks times simulated seconds (for ordering the points
+    longest first, and for the time left)."""
+    r = cfg.resolved
+    return r.particles * (r.warmup_seconds + r.measure_seconds) + 1.0
+
+
+@dataclass
+class SweepProgress:
+    """What a sweep has done so far; handed to the progress callback after every change."""
+
+    total: int
+    skipped: int = 0
+    done: int = 0
+    failed: int = 0
+    running: int = 0
+    cost_total: float = 0.0
+    cost_done: float = 0.0
+    started: float = field(default_factory=time.perf_counter)
+
+    @property
+    def finished(self) -> int:
+        """Points that need nothing more: skipped, done, or failed."""
+        return self.skipped + self.done + self.failed
+
+    @property
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.started
+
+    @property
+    def seconds_left(self) -> float | None:
+        """Estimated wall time left (from the cost run so far), or None before the first point."""
+        if self.cost_done <= 0:
+            return None
+        remaining = max(self.cost_total - self.cost_done, 0.0)
+        return self.elapsed * remaining / self.cost_done
+
+
+@dataclass
+class SweepReport:
+    """What :func:`run_points` did.
+
+    Attributes:
+        total: distinct points.
+        skipped: points already finished before this call (not run again).
+        done: points run to completion by this call.
+        failed: points that failed in this call (their errors are in ``errors``).
+        wall_seconds: wall time of the call.
+        cpu_seconds: CPU time of the tasks run by this call, summed over workers.
+        errors: point id -> error message, for the points that failed in this call.
+        interrupted: True when Ctrl-C stopped the call.
+    """
+
+    total: int
+    skipped: int = 0
+    done: int = 0
+    failed: int = 0
+    wall_seconds: float = 0.0
+    cpu_seconds: float = 0.0
+    errors: dict[str, str] = field(default_factory=dict)
+    interrupted: bool = False
+
+
+ProgressHook = Callable[[SweepProgress], None]
+
+
+@contextlib.contextmanager
+def open_client(scheduler: str | None = None, workers: int | None = None):
+    """A dask.distributed Client: to the scheduler at ``scheduler`` (an address such as
+    ``tcp://host:8786``, or the path of a scheduler file written by ``dask scheduler
+    --scheduler-file``), or else to a new LocalCluster of ``workers`` single-threaded worker
+    processes (default: one per core). The cluster is closed on exit."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        if Path(scheduler).is_file():
+            client = Client(scheduler_file=scheduler)
+        else:
+            client = Client(scheduler)
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                           dashboard_address=":0", silence_logs=logging.ERROR)
+    try:
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+    finally:
+        cluster.close()
+
+
+def _failure_payload(exc: BaseException) -> dict[str, Any]:
+    return {"result": None, "worker": None, "cpu_seconds": None, "task_seconds": None,
+            "error": {"type": type(exc).__name__, "message": str(exc),
+                      "traceback": "".join(traceback.format_exception(exc))}}
+
+
+def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *, client: Any = None,
+               scheduler: str | None = None, workers: int | None = None,
+               progress: ProgressHook | None = None, poll_seconds: float = 0.5) -> SweepReport:
+    """Run the points that are not finished under ``points_dir``; skip the finished ones.
+
+    Args:
+        points: the points (ids must be distinct).
+        points_dir: where the point directories live (``DIR/points`` for a sweep).
+        client: a dask.distributed Client to use; if None one is opened with
+            :func:`open_client` (``scheduler``, ``workers``) and closed at the end.
+        progress: called with a :class:`SweepProgress` whenever something changes, and every
+            ``poll_seconds`` while points run.
+
+    Returns:
+        a :class:`SweepReport`. Failed points do not raise; Ctrl-C cancels the pending tasks and
+        returns with ``interrupted = True``.
+    """
+    points_dir = Path(points_dir)
+    points_dir.mkdir(parents=True, exist_ok=True)
+    state = SweepProgress(total=len(points))
+    report = SweepReport(total=len(points))
+    todo = []
+    for point in points:
+        if point_status(points_dir, point.id) == "done":
+            state.skipped += 1
+        else:
+            todo.append(point)
+    report.skipped = state.skipped
+    state.cost_total = sum(estimated_cost(p.config) for p in todo)
+    if progress:
+        progress(state)
+    if not todo:
+        return report
+    wall0 = time.perf_counter()
+    if client is None:
+        with open_client(scheduler, workers) as own:
+            _execute(todo, points_dir, own, state, report, progress, poll_seconds)
+    else:
+        _execute(todo, points_dir, client, state, report, progress, poll_seconds)
+    report.wall_seconds = time.perf_counter() - wall0
+    return report
+
+
+#: Attempts a point gets before it is recorded as failed.
+MAX_ATTEMPTS = 2
+
+
+def _execute(todo: Sequence[SweepPoint], points_dir: Path, client: Any, state: SweepProgress,
+             report: SweepReport, progress: ProgressHook | None, poll_seconds: float) -> None:
+    from distributed import wait
+
+    # Longest first, so that one long point does not finish alone at the end.
+    order = sorted(todo, key=lambda p: -estimated_cost(p.config))
+    futures = {}
+    attempts: dict[str, int] = {}
+
+    def submit(point: SweepPoint, priority: int) -> None:
+        attempts[point.id] = attempts.get(point.id, 0) + 1
+        suffix = "" if attempts[point.id] == 1 else f"-attempt{attempts[point.id]}"
+        fut = client.submit(_run_point, point.config.to_dict(), key=f"vibrobox-{point.id}{suffix}",
+                            pure=False, priority=priority, retries=0)
+        futures[fut] = point
+        pending.add(fut)
+
+    pending: set = set()
+    for rank, point in enumerate(order):
+        submit(point, len(order) - rank)
+    state.started = time.perf_counter()
+    try:
+        while pending:
+            try:
+                finished, pending = wait(pending, timeout=poll_seconds,
+                                         return_when="FIRST_COMPLETED")
+            except (TimeoutError, asyncio.TimeoutError):
+                finished = set()
+            for fut in finished:
+                point = futures[fut]
+                if fut.status == "finished":
+                    payload = fut.result()
+                else:
+                    try:
+                        payload = _failure_payload(fut.exception())
+                    except BaseException as exc:  # noqa: BLE001 - cancelled, lost, ...
+                        payload = _failure_payload(exc)
+                if payload.get("error") and attempts[point.id] < MAX_ATTEMPTS:
+                    # A point is recorded as failed only when it fails twice: the first failure
+                    # may be the machine's (a worker lost, memory), not the point's.
+                    fut.release()
+                    submit(point, len(order))
+                    continue
+                payload = {**payload, "attempts": attempts[point.id]}
+                status = write_point(points_dir, point, payload)
+                if payload.get("cpu_seconds"):
+                    report.cpu_seconds += float(payload["cpu_seconds"])
+                state.cost_done += estimated_cost(point.config)
+                if status == "done":
+                    state.done += 1
+                    report.done += 1
+                else:
+                    state.failed += 1
+                    report.failed += 1
+                    err = payload.get("error") or {}
+                    report.errors[point.id] = f"{err.get('type')}: {err.get('message')}"
+                fut.release()
+            state.running = _running(client, {f.key for f in pending})
+            if progress:
+                progress(state)
+    except KeyboardInterrupt:
+        report.interrupted = True
+        client.cancel(list(pending))
+    finally:
+        state.running = 0
+
+
+def _running(client: Any, keys: set[str]) -> int:
+    """How many of ``keys`` the workers are processing now."""
+    try:
+        processing = client.processing()
+    except Exception:  # noqa: BLE001 - only for the progress display
+        return 0
+    return sum(1 for tasks in processing.values() for key in tasks if key in keys)
+
+
+def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client: Any = None,
+              scheduler: str | None = None, workers: int | None = None,
+              progress: ProgressHook | None = None) -> tuple[SweepReport, Any]:
+    """Run a whole sweep into ``out_dir``: ``sweep.toml`` (the sweep, base inlined),
+    ``points/<id>/`` per point, ``results.parquet`` and ``results.csv``.
+
+    Returns:
+        the :class:`SweepReport` and the results DataFrame (as :func:`load_sweep` reads it).
+    """
+    out = Path(out_dir)
+    points = spec.points()
+    write_text(out / SWEEP_FILE, spec.to_toml())
+    try:
+        report = run_points(points, out / POINTS, client=client, scheduler=scheduler,
+                            workers=workers, progress=progress)
+    finally:
+        table = collect(points, out / POINTS)
+        write_table(table, out)
+    return report, table

@@ -1,0 +1,199 @@
+"""The results table of a sweep: one row per point (bookkeeping, parameters, every summary value
+with its error, timings) with fixed column types, written as ``results.parquet`` and
+``results.csv`` and read back by :func:`load_sweep`."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from vibrobox.config import Config
+from vibrobox.io.atomic import make_dirs, write_with
+from vibrobox.sweep.spec import SweepPoint
+from vibrobox.sweep.store import POINT_FILE, point_status, read_json
+
+__all__ = ["PARAMETER_COLUMNS", "POINT_COLUMNS", "RESULTS_CSV", "RESULTS_PARQUET",
+           "SUMMARY_COLUMNS", "TIMING_COLUMNS", "collect", "load_sweep", "parameters",
+           "write_table"]
+
+RESULTS_PARQUET = "results.parquet"
+RESULTS_CSV = "results.csv"
+
+#: Parameter columns of ``results.parquet``, in order: the resolved config flattened to dotted
+#: keys (both keys of each exclusive pair, from the resolved numbers), then derived quantities.
+PARAMETER_COLUMNS: tuple[str, ...] = (
+    "seed",
+    "system.layers", "system.particles", "system.diameter", "system.mass", "system.width",
+    "system.gravity",
+    "boundary.z", "boundary.lid_gap", "boundary.height",
+    "piston.amplitude", "piston.frequency", "piston.waveform",
+    "collisions.law", "collisions.r0", "collisions.v0", "collisions.restitution",
+    "collisions.tangential_restitution", "collisions.contact_time",
+    "collisions.piston.law", "collisions.piston.r0", "collisions.piston.v0",
+    "collisions.piston.restitution", "collisions.piston.tangential_restitution",
+    "collisions.lid.law", "collisions.lid.r0", "collisions.lid.v0",
+    "collisions.lid.restitution", "collisions.lid.tangential_restitution",
+    "initial.speed",
+    "run.warmup_periods", "run.warmup_seconds", "run.measure_periods", "run.measure_seconds",
+    "run.samples_per_period", "run.sample_interval", "run.blocks", "run.watchdog_events",
+    "run.watchdog_seconds",
+    "output.snapshots", "output.profile_bins",
+    # derived
+    "rest_height", "area_fraction", "piston_speed", "piston_acceleration", "gamma",
+)
+
+#: Summary columns of ``results.parquet``, in order (the engine's summary, see docs/config.md).
+#: Keys the engine adds later are appended after these, sorted.
+SUMMARY_COLUMNS: tuple[str, ...] = tuple(
+    name
+    for base in (
+        "lid_pressure", "lid_collision_rate", "lid_impulse",
+        "piston_pressure", "piston_collision_rate", "piston_impulse",
+        "pair_collision_rate", "temperature", "rotational_temperature",
+        "power_injected", "power_dissipated", "virial_pressure",
+    )
+    for name in (base, f"{base}_err")
+) + (
+    "particles", "collisions", "pair_collisions", "lid_collisions", "piston_collisions",
+    "tc_elastic_collisions", "cell_crossings", "stale_events", "events",
+    "simulated_seconds", "measured_seconds", "wall_seconds", "collisions_per_second",
+    "events_per_second", "partial", "vibrobox_version",
+)
+
+#: Bookkeeping columns, first in the table.
+POINT_COLUMNS: tuple[str, ...] = ("point_id", "status", "error")
+#: Timing columns, last in the table: the task's CPU and wall time on its worker, and where.
+TIMING_COLUMNS: tuple[str, ...] = ("cpu_seconds", "task_seconds", "worker")
+
+
+def _get_override(cfg: Config, wall: str, key: str) -> Any:
+    value = getattr(getattr(cfg.collisions, wall), key)
+    return value if value is not None else getattr(cfg.collisions, key)
+
+
+def parameters(cfg: Config) -> dict[str, Any]:
+    """The parameter columns of a point (see :data:`PARAMETER_COLUMNS`)."""
+    r = cfg.resolved
+    s, p, c, run = cfg.system, cfg.piston, cfg.collisions, cfg.run
+    f = p.frequency if r.has_piston else math.nan
+    row: dict[str, Any] = {
+        "seed": cfg.seed,
+        "system.layers": r.layers, "system.particles": r.particles,
+        "system.diameter": s.diameter, "system.mass": s.mass, "system.width": s.width,
+        "system.gravity": s.gravity,
+        "boundary.z": cfg.boundary.z,
+        # The gap as the config gives it (h - h0 would carry rounding noise), else h - h0.
+        "boundary.lid_gap": cfg.to_dict()["boundary"].get("lid_gap", r.height - r.rest_height),
+        "boundary.height": r.height,
+        "piston.amplitude": r.amplitude, "piston.frequency": p.frequency,
+        "piston.waveform": p.waveform,
+        "collisions.law": c.law, "collisions.r0": c.r0, "collisions.v0": c.v0,
+        "collisions.restitution": c.restitution,
+        "collisions.tangential_restitution": c.tangential_restitution,
+        "collisions.contact_time": c.contact_time,
+        "initial.speed": cfg.initial.speed,
+        "run.warmup_periods": r.warmup_seconds * f, "run.warmup_seconds": r.warmup_seconds,
+        "run.measure_periods": r.measure_seconds * f, "run.measure_seconds": r.measure_seconds,
+        "run.samples_per_period": r.phase_bins, "run.sample_interval": r.sample_interval,
+        "run.blocks": run.blocks, "run.watchdog_events": run.watchdog_events,
+        "run.watchdog_seconds": run.watchdog_seconds,
+        "output.snapshots": cfg.output.snapshots, "output.profile_bins": cfg.output.profile_bins,
+        "rest_height": r.rest_height, "area_fraction": r.area_fraction,
+        "piston_speed": 4 * r.amplitude * p.frequency,
+        "piston_acceleration": 16 * r.amplitude * p.frequency**2,
+        "gamma": (16 * r.amplitude * p.frequency**2 / s.gravity) if s.gravity else math.nan,
+    }
+    for wall in ("piston", "lid"):
+        for key in ("law", "r0", "v0", "restitution", "tangential_restitution"):
+            row[f"collisions.{wall}.{key}"] = _get_override(cfg, wall, key)
+    return {name: row[name] for name in PARAMETER_COLUMNS}
+
+
+def collect(points: Iterable[SweepPoint], points_dir: str | Path):
+    """One row per point (in order) from the point directories: bookkeeping, parameters, summary
+    values with their errors, timings. Points not yet run have status ``"missing"``.
+
+    Returns:
+        a pandas DataFrame with the columns described in ``docs/sweeps.md``.
+    """
+    import pandas as pd
+
+    points_dir = Path(points_dir)
+    rows = []
+    extra: set[str] = set()
+    for point in points:
+        d = points_dir / point.id
+        info = read_json(d / POINT_FILE) or {}
+        status = point_status(points_dir, point.id)
+        err = info.get("error") if status == "failed" else None
+        row: dict[str, Any] = {
+            "point_id": point.id, "status": status,
+            "error": f"{err.get('type')}: {err.get('message')}" if isinstance(err, dict) else "",
+        }
+        row.update(parameters(point.config))
+        summary = read_json(d / "summary.json") if status == "done" else None
+        summary = summary if isinstance(summary, dict) else {}
+        for key in SUMMARY_COLUMNS:
+            row[key] = summary.get(key)
+        for key, value in summary.items():
+            if key not in SUMMARY_COLUMNS and key not in row and key != "seed":
+                extra.add(key)
+                row[key] = value
+        row["cpu_seconds"] = info.get("cpu_seconds") if status != "missing" else None
+        row["task_seconds"] = info.get("task_seconds") if status != "missing" else None
+        row["worker"] = info.get("worker") if status != "missing" else None
+        rows.append(row)
+    columns = (list(POINT_COLUMNS) + list(PARAMETER_COLUMNS) + list(SUMMARY_COLUMNS)
+               + sorted(extra) + list(TIMING_COLUMNS))
+    frame = pd.DataFrame(rows, columns=columns)
+    return _typed(frame)
+
+
+_STRING_COLUMNS = {"point_id", "status", "error", "boundary.z", "piston.waveform",
+                   "collisions.law", "collisions.piston.law", "collisions.lid.law",
+                   "vibrobox_version", "worker"}
+_INT_COLUMNS = {"seed", "system.particles", "run.samples_per_period", "run.blocks",
+                "run.watchdog_events", "output.snapshots", "output.profile_bins", "particles",
+                "collisions", "pair_collisions", "lid_collisions", "piston_collisions",
+                "tc_elastic_collisions", "cell_crossings", "stale_events", "events"}
+
+
+def _typed(frame):
+    """Fixed dtypes, so that the schema does not depend on which points have finished."""
+    import pandas as pd
+
+    for col in frame.columns:
+        if col in _STRING_COLUMNS:
+            frame[col] = frame[col].astype("string")
+        elif col == "partial":
+            frame[col] = frame[col].astype("boolean")
+        elif col in _INT_COLUMNS:
+            frame[col] = pd.array(frame[col], dtype="Int64") if col != "seed" \
+                else frame[col].astype("UInt64")
+        else:
+            frame[col] = pd.to_numeric(frame[col], errors="coerce").astype("float64")
+    return frame
+
+
+def write_table(frame, out_dir: str | Path, stem: str = "results") -> None:
+    """Write ``frame`` as ``stem.parquet`` and ``stem.csv`` in ``out_dir`` (each atomically)."""
+    out = make_dirs(out_dir)
+    write_with(out / f"{stem}.parquet", lambda p: frame.to_parquet(p, index=False))
+    write_with(out / f"{stem}.csv", lambda p: frame.to_csv(p, index=False))
+
+
+def load_sweep(out_dir: str | Path):
+    """The results table of the sweep in ``out_dir`` (``results.parquet``) as a pandas
+    DataFrame, one row per point.
+
+    Raises:
+        FileNotFoundError: ``out_dir`` holds no results table.
+    """
+    import pandas as pd
+
+    path = Path(out_dir) / RESULTS_PARQUET
+    if not path.is_file():
+        raise FileNotFoundError(f"no sweep results in '{out_dir}' (expected {path})")
+    return pd.read_parquet(path)
