@@ -107,6 +107,72 @@ pub struct EngineConfig {
     pub neighbours: Neighbours,
 }
 
+/// The largest area fraction of the disks in the box at rest (between the piston's lowest
+/// position and the lid), exclusive: the initial placement needs room (random close packing of
+/// disks is about 0.82). The Python config checks the same bound.
+pub const MAX_AREA_FRACTION: f64 = 0.8;
+
+/// The most disks a config may ask for.
+pub const MAX_PARTICLES: usize = 200_000_000;
+/// The most samples a run may take (the engine keeps every one).
+pub const MAX_SAMPLES: f64 = 5e8;
+
+/// A numeric bound the engine enforces on one field (or derived quantity) of the config.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limit {
+    /// The engine config field (or derived quantity, e.g. `area_fraction`).
+    pub field: &'static str,
+    /// Lower bound (−∞ if none).
+    pub min: f64,
+    /// Whether `min` itself is allowed.
+    pub min_inclusive: bool,
+    /// Upper bound (+∞ if none; values must be finite unless stated).
+    pub max: f64,
+    /// Whether `max` itself is allowed.
+    pub max_inclusive: bool,
+    /// SI unit ("" if dimensionless or a count).
+    pub unit: &'static str,
+}
+
+const fn limit(field: &'static str, min: f64, min_inclusive: bool, max: f64, max_inclusive: bool, unit: &'static str) -> Limit {
+    Limit { field, min, min_inclusive, max, max_inclusive, unit }
+}
+
+const INF: f64 = f64::INFINITY;
+
+/// Every numeric bound [`EngineConfig::validate`] enforces field by field (cross-checks such as
+/// "width ≥ 3 diameters" are not bounds and are not listed). Restitution bounds apply to each
+/// law's `restitution` / `r0` (in (0, 1]) and `v0`; `snapshot_times` to each time.
+pub const LIMITS: &[Limit] = &[
+    limit("particles", 1.0, true, MAX_PARTICLES as f64, true, ""),
+    limit("diameter", 0.0, false, INF, false, "m"),
+    limit("mass", 0.0, false, INF, false, "kg"),
+    limit("width", 0.0, false, INF, false, "m"),
+    limit("gravity", -INF, false, INF, false, "m/s^2"),
+    limit("height", 0.0, false, INF, false, "m"),
+    limit("amplitude", 0.0, true, INF, false, "m"),
+    limit("frequency", 0.0, true, INF, false, "Hz"),
+    limit("restitution", 0.0, false, 1.0, true, ""),
+    limit("r0", 0.0, false, 1.0, true, ""),
+    limit("v0", 0.0, false, INF, false, "m/s"),
+    limit("pair_tangential_restitution", -1.0, true, 1.0, true, ""),
+    limit("piston_tangential_restitution", -1.0, true, 1.0, true, ""),
+    limit("lid_tangential_restitution", -1.0, true, 1.0, true, ""),
+    limit("contact_time", 0.0, true, INF, false, "s"),
+    limit("initial_speed", 0.0, true, INF, false, "m/s"),
+    limit("warmup_seconds", 0.0, true, INF, false, "s"),
+    limit("measure_seconds", 0.0, false, INF, false, "s"),
+    limit("sample_interval", 0.0, false, INF, false, "s"),
+    limit("samples", 0.0, true, MAX_SAMPLES, true, ""),
+    limit("phase_bins", 0.0, true, 10_000.0, true, ""),
+    limit("profile_bins", 1.0, true, 100_000.0, true, ""),
+    limit("blocks", 2.0, true, 10_000.0, true, ""),
+    limit("watchdog_events", 1000.0, true, INF, false, ""),
+    limit("watchdog_seconds", 0.0, false, INF, false, "s"),
+    limit("snapshot_times", 0.0, true, INF, false, "s"),
+    limit("area_fraction", 0.0, false, MAX_AREA_FRACTION, false, ""),
+];
+
 fn smooth() -> f64 {
     -1.0
 }
@@ -239,18 +305,49 @@ impl EngineConfig {
         (400.0 * n + 1e6 + profiles, 81.0 * samples, 40.0 * n * self.snapshot_times.len() as f64)
     }
 
-    /// True when the bottom of the box is a moving piston.
-    pub fn has_piston(&self) -> bool {
-        self.boundary == BoundaryZ::PistonLid && self.amplitude > 0.0
+    /// The rough upper bound of the memory a run will hold, all parts together [bytes].
+    pub fn memory_estimate_bytes(&self) -> f64 {
+        let (disks, samples, frames) = self.memory_estimate();
+        disks + samples + frames
     }
 
-    /// Checks every value and cross-check; errors name the user's dotted key.
+    /// Pre-flight for a new run: refuses, before anything is allocated, a run whose memory
+    /// estimate exceeds `available` bytes. The error names the key that costs the most.
+    pub fn preflight_memory_with(&self, available: f64) -> Result<()> {
+        let (disks, samples, frames) = self.memory_estimate();
+        let total = disks + samples + frames;
+        if total <= available {
+            return Ok(());
+        }
+        let gb = |b: f64| format!("{:.1} GB", b / 1e9);
+        let (key, value) = if disks >= samples && disks >= frames {
+            ("system.particles", self.particles.to_string())
+        } else if samples >= frames {
+            ("run.sample_interval", self.sample_interval.to_string())
+        } else {
+            ("output.snapshots", self.snapshot_times.len().to_string())
+        };
+        Err(Error::config(key, value, &format!("the run needs about {} of memory, more than the {} available here", gb(total), gb(available))))
+    }
+
+    /// [`Self::preflight_memory_with`] the host's available memory (MemAvailable of
+    /// /proc/meminfo); passes where that cannot be read. Not part of [`Self::validate`]: a
+    /// checkpoint being continued has its memory already.
+    pub fn preflight_memory(&self) -> Result<()> {
+        match available_memory_bytes() {
+            Some(available) => self.preflight_memory_with(available),
+            None => Ok(()),
+        }
+    }
+
+    /// Checks every value and cross-check; errors name the user's dotted key. A pure function
+    /// of the config: the host's memory is checked separately, by [`Self::preflight_memory`].
     pub fn validate(&self) -> Result<()> {
         if self.particles == 0 {
             return Err(Error::config("system.particles", 0, "must be at least 1"));
         }
         // Refuse what cannot fit in memory before anything is allocated (≈ 400 B per disk).
-        if self.particles > 200_000_000 {
+        if self.particles > MAX_PARTICLES {
             return Err(Error::config("system.particles", self.particles, "must be at most 2e8"));
         }
         positive("system.diameter", self.diameter, "m")?;
@@ -302,7 +399,7 @@ impl EngineConfig {
         non_negative("run.warmup_seconds", self.warmup_seconds, "s")?;
         positive("run.measure_seconds", self.measure_seconds, "s")?;
         positive("run.sample_interval", self.sample_interval, "s")?;
-        if (self.warmup_seconds + self.measure_seconds) / self.sample_interval > 5e8 {
+        if (self.warmup_seconds + self.measure_seconds) / self.sample_interval > MAX_SAMPLES {
             return Err(Error::config("run.sample_interval", self.sample_interval, "gives more than 5e8 samples; sample less often"));
         }
         if self.profile_bins == 0 || self.profile_bins > 100_000 {
@@ -328,35 +425,15 @@ impl EngineConfig {
         if let Some(t) = self.snapshot_times.iter().find(|t| !t.is_finite() || **t < 0.0) {
             return Err(Error::config("output.snapshots", t, "snapshot times must be finite and >= 0 s"));
         }
-        // Refuse, before anything is allocated, what this machine's memory cannot hold.
-        if let Some(available) = available_memory_bytes() {
-            let (disks, samples, frames) = self.memory_estimate();
-            let total = disks + samples + frames;
-            if total > available {
-                let gb = |b: f64| format!("{:.1} GB", b / 1e9);
-                let (key, value) = if disks >= samples && disks >= frames {
-                    ("system.particles", self.particles.to_string())
-                } else if samples >= frames {
-                    ("run.sample_interval", self.sample_interval.to_string())
-                } else {
-                    ("output.snapshots", self.snapshot_times.len().to_string())
-                };
-                return Err(Error::config(
-                    key,
-                    value,
-                    &format!("the run needs about {} of memory, more than the {} available here", gb(total), gb(available)),
-                ));
-            }
-        }
         // Do the disks fit? Area fraction in the region they may occupy at t = 0.
         let span = self.height + if self.boundary == BoundaryZ::PistonLid { self.amplitude } else { 0.0 };
         let phi = self.particles as f64 * std::f64::consts::PI * 0.25 * self.diameter * self.diameter
             / (self.width * span);
-        if phi > 0.8 {
+        if !(phi < MAX_AREA_FRACTION) {
             return Err(Error::config(
                 "system.particles",
                 self.particles,
-                &format!("the disks do not fit: area fraction {phi:.3} in the box at rest, at most 0.8 allowed"),
+                &format!("the disks do not fit: area fraction {phi:.3} in the box at rest, below {MAX_AREA_FRACTION} allowed"),
             ));
         }
         Ok(())
@@ -386,10 +463,58 @@ mod tests {
         c.particles = 150_000_000; // 60 GB of disks, in a box where they fit
         c.width = 1000.0;
         c.height = 1000.0;
-        if available_memory_bytes().is_some_and(|m| m < 50e9) {
-            let e = c.validate().unwrap_err().to_string();
-            assert!(e.starts_with("system.particles = 150000000: the run needs about"), "{e}");
+        c.validate().unwrap();
+        let e = c.preflight_memory_with(50e9).unwrap_err().to_string();
+        assert_eq!(e, "system.particles = 150000000: the run needs about 60.0 GB of memory, more than the 50.0 GB available here");
+        c.preflight_memory_with(61e9).unwrap();
+        // The time series, when it is the largest part, is named instead.
+        let mut s = EngineConfig::paper_bed(1.0);
+        s.sample_interval = 1e-7;
+        let e = s.preflight_memory_with(1e9).unwrap_err().to_string();
+        assert!(e.starts_with("run.sample_interval = 0.0000001: the run needs about"), "{e}");
+        // A small run passes on this host.
+        EngineConfig::paper_bed(1.0).preflight_memory().unwrap();
+    }
+
+    #[test]
+    fn validate_enforces_every_listed_bound_of_a_top_level_field() {
+        let base = serde_json::to_value(EngineConfig::paper_bed(1.0)).unwrap();
+        let mut checked = 0;
+        for l in LIMITS {
+            let Some(v) = base.get(l.field) else { continue };
+            let int = v.is_u64();
+            let step = |b: f64| if int { 1.0 } else { (b.abs() * 1e-6).max(1e-12) };
+            let mut bad = vec![];
+            if l.min.is_finite() {
+                bad.push(if l.min_inclusive { l.min - step(l.min) } else { l.min });
+            }
+            if l.max.is_finite() {
+                bad.push(if l.max_inclusive { l.max + step(l.max) } else { l.max });
+            }
+            for b in bad {
+                let mut j = base.clone();
+                j[l.field] = if int { serde_json::json!(b as i64) } else { serde_json::json!(b) };
+                let c: std::result::Result<EngineConfig, _> = serde_json::from_value(j);
+                if let Ok(c) = c {
+                    assert!(c.validate().is_err(), "{} = {b} was accepted", l.field);
+                }
+                checked += 1;
+            }
         }
+        assert!(checked >= 20, "{checked}");
+    }
+
+    #[test]
+    fn the_area_fraction_bound_is_exclusive() {
+        let mut c = EngineConfig::elastic_periodic(100, 0.5);
+        // phi = N π d²/4 / (L h) = 0.8 exactly up to rounding: refused, like the Python config.
+        let area = 100.0 * std::f64::consts::PI * 0.25 * c.diameter * c.diameter / MAX_AREA_FRACTION;
+        c.width = area.sqrt();
+        c.height = area / c.width;
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("do not fit"), "{e}");
+        c.height *= 1.0 + 1e-9;
+        c.validate().unwrap();
     }
 
     #[test]

@@ -26,7 +26,7 @@ pub mod toi;
 pub mod vec2;
 
 pub use calendar::{Calendar, ReferenceHeap, TournamentTree};
-pub use config::{BoundaryZ, EngineConfig, Neighbours};
+pub use config::{BoundaryZ, EngineConfig, Limit, Neighbours, LIMITS, MAX_AREA_FRACTION};
 pub use engine::{Counters, Disk, Engine, EventKind};
 pub use error::{Error, Result};
 pub use observe::{Frame, Profiles, TimeSeries};

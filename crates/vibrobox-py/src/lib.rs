@@ -99,6 +99,7 @@ impl Engine {
         let mut poisoned = false;
         let inner = guarded(&mut poisoned, || {
             let cfg = EngineConfig::from_json(config_json)?;
+            cfg.preflight_memory()?;
             vibrobox_core::Engine::new(cfg)
         })?;
         Ok(Engine { inner, poisoned })
@@ -266,6 +267,31 @@ fn observables(py: Python<'_>) -> PyResult<Bound<'_, PyList>> {
     Ok(l)
 }
 
+/// The rough upper bound of the memory a run of this engine config (JSON) will hold [bytes];
+/// raises ConfigError for an invalid config.
+#[pyfunction]
+fn memory_estimate(config_json: &str) -> PyResult<u64> {
+    let cfg = EngineConfig::from_json(config_json).map_err(to_py)?;
+    Ok(cfg.memory_estimate_bytes().ceil() as u64)
+}
+
+/// The numeric bounds the engine enforces, per engine config field: {field: {"min", "min_inclusive",
+/// "max", "max_inclusive", "unit"}} (inf where unbounded; finite values are required).
+#[pyfunction]
+fn limits(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    for l in vibrobox_core::LIMITS {
+        let d = PyDict::new(py);
+        d.set_item("min", l.min)?;
+        d.set_item("min_inclusive", l.min_inclusive)?;
+        d.set_item("max", l.max)?;
+        d.set_item("max_inclusive", l.max_inclusive)?;
+        d.set_item("unit", l.unit)?;
+        out.set_item(l.field, d)?;
+    }
+    Ok(out)
+}
+
 /// vibrobox's compiled engine.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -279,5 +305,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Engine>()?;
     m.add_function(wrap_pyfunction!(restitution, m)?)?;
     m.add_function(wrap_pyfunction!(observables, m)?)?;
+    m.add_function(wrap_pyfunction!(memory_estimate, m)?)?;
+    m.add_function(wrap_pyfunction!(limits, m)?)?;
     Ok(())
 }
