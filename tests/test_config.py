@@ -222,7 +222,7 @@ def test_resolved_toml_is_complete() -> None:
                                 "blocks", "watchdog_events", "watchdog_seconds"}
     assert set(data["collisions"]) == {"law", "r0", "v0", "restitution",
                                        "tangential_restitution", "contact_time"}
-    assert set(data["output"]) == {"snapshots", "profile_bins"}
+    assert set(data["output"]) == {"snapshots", "snapshot_format", "profile_bins"}
 
 
 def test_resolved_toml_keeps_the_key_in_use() -> None:

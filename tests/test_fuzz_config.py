@@ -68,7 +68,7 @@ TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "run": ("warmup_periods", "warmup_seconds", "measure_periods", "measure_seconds",
             "samples_per_period", "sample_interval", "blocks", "watchdog_events",
             "watchdog_seconds"),
-    "output": ("snapshots", "profile_bins"),
+    "output": ("snapshots", "snapshot_format", "profile_bins"),
 }
 #: Every dotted key of a value (not a table).
 VALUE_KEYS = tuple(

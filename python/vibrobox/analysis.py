@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import itertools
 import math
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
+
+from vibrobox.io.vtk import read_frame
 
 __all__ = [
     "OMISSION_THRESHOLD",
@@ -161,55 +162,15 @@ def read_profiles(point_dir: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     return pd.read_parquet(d / "profiles.parquet"), pd.read_parquet(d / "profiles_phase.parquet")
 
 
-def _floats(text: str | None) -> np.ndarray:
-    return np.array((text or "").split(), dtype=float)
-
-
-def _attr(element: ET.Element, name: str) -> str:
-    value = element.get(name)
-    if value is None:
-        raise ValueError(f"VTK file: <{element.tag}> has no attribute {name!r}")
-    return value
-
-
-def _points(root: ET.Element) -> np.ndarray:
-    array = root.find(".//Points/DataArray")
-    if array is None:
-        raise ValueError("VTK file: no <Points> array")
-    return _floats(array.text).reshape(-1, 3)
-
-
 def read_snapshot(point_dir: str | Path, frame: int = -1) -> dict[str, Any]:
-    """One snapshot of a point, read back from its VTK files.
+    """One snapshot of a point, read back from its VTK files (ASCII or binary).
 
     Returns:
-        ``x``, ``z`` (disk centres [m]), ``radius`` [m], ``time`` [s], ``piston_z`` and ``lid_z``
-        (heights of the piston and the lid [m], None when absent).
+        ``x``, ``z`` (disk centres [m]), ``vx``, ``vz`` [m/s], ``omega`` [rad/s], ``id``,
+        ``radius`` [m], ``time`` [s], ``piston_z`` and ``lid_z`` (heights of the piston and the
+        lid [m], None when absent).
     """
-    d = Path(point_dir)
-    index = ET.parse(d / "snapshots.pvd").getroot()
-    sets = index.findall("Collection/DataSet")
-    frames = [s for s in sets if s.get("part") == "0"]
-    if not frames:
-        raise FileNotFoundError(f"no snapshots in '{d}'")
-    chosen = frames[frame]
-    t = float(_attr(chosen, "timestep"))
-    root = ET.parse(d / _attr(chosen, "file")).getroot()
-    points = _points(root)
-    radius = None
-    for arr in root.iter("DataArray"):
-        if arr.get("Name") == "radius":
-            radius = _floats(arr.text)
-    heights: dict[str, float | None] = {"piston": None, "lid": None}
-    for part, name in (("1", "piston"), ("2", "lid")):
-        for s in sets:
-            if s.get("part") == part and float(_attr(s, "timestep")) == t:
-                seg = ET.parse(d / _attr(s, "file")).getroot()
-                pts = _points(seg)
-                heights[name] = float(pts[0, 1])
-    return {"x": points[:, 0], "z": points[:, 1],
-            "radius": radius if radius is not None else np.full(len(points), math.nan),
-            "time": t, "piston_z": heights["piston"], "lid_z": heights["lid"]}
+    return read_frame(point_dir, frame)
 
 
 def horizontal_uniformity(x: np.ndarray, width: float, bins: int = 10) -> float:

@@ -138,6 +138,8 @@ class OutputConfig(_Table):
     """``[output]``: what is recorded besides the summary and time series."""
 
     snapshots: int = _num(0, "number of snapshots over the measurement", ge=0)
+    snapshot_format: Literal["binary", "ascii"] = Field(
+        "binary", description="VTK encoding of the snapshots: binary or ascii")
     profile_bins: int = _num(50, "height bins of the profiles", ge=1, le=100_000)
 
 
@@ -294,6 +296,7 @@ class Config(_Table):
             "initial": {"speed": self.initial.speed},
             "run": run_table,
             "output": {"snapshots": self.output.snapshots,
+                       "snapshot_format": self.output.snapshot_format,
                        "profile_bins": self.output.profile_bins},
         }
 

@@ -1,6 +1,17 @@
-"""Snapshots as VTK XML PolyData (``.vtp``) with a ParaView collection (``.pvd``) index.
+"""Snapshots as VTK XML PolyData (``.vtp``) files indexed by ParaView collections (``.pvd``).
 
-The files are ASCII and uncompressed, so OVITO, ParaView and a text editor all read them.
+OVITO and ParaView (VTK's own XML readers) both open every file; :func:`read_frame` reads them
+back. Two encodings, chosen with ``output.snapshot_format``:
+
+- ``"binary"`` (the default): every data array inline as base64 of its little-endian bytes
+  after a UInt64 byte count (``header_type="UInt64"``), as VTK's own writer lays out uncompressed
+  binary. Not compressed: OVITO's VTP reader refuses ``compressor="vtkZLibDataCompressor"``
+  files, and zlib saves little on random floats anyway.
+- ``"ascii"``: numbers as text (each float in its shortest exactly round-tripping form), for a
+  text editor or a hand-written parser.
+
+Both carry the same values bit for bit. :func:`read_vtp` also reads VTK's zlib-compressed
+inline form (UInt32 or UInt64 headers), so files re-saved by ParaView can be read back.
 
 Coordinates: the simulation is 2D in the (x, z) plane, z up. VTK points are written as
 (x, z, 0): the simulation's height becomes VTK's y axis and VTK's z is always 0, so the picture
@@ -8,125 +19,183 @@ appears upright in the x-y plane of either viewer. Velocities are written the sa
 (vx, vz, 0), and ``omega`` (counter-clockwise positive in the x-z plane as drawn) is the rotation
 rate about VTK's +z axis, which points out of that picture.
 
-Per frame k (four digits), inside the ``snapshots/`` folder:
+Files, per frame k (four digits):
 
-- ``frame_k.vtp``: the disks, one vertex cell each, with point data ``id`` (Int64),
-  ``radius`` (Float64, [m]), ``v`` (Float64, 3 components, [m/s]) and ``omega`` (Float64,
-  [rad/s]);
-- ``piston_k.vtp`` and ``lid_k.vtp``: a line segment across the box width at the piston's
-  (or bottom wall's) and the lid's (or top wall's) height; absent for a periodic box.
+- ``snapshots/frame_k.vtp``: the disks, one vertex cell each. The points array is named
+  ``Points``; point data ``id`` (Int32), ``radius`` (Float64, [m]), ``v`` (Float64, 3 components,
+  [m/s]) and ``omega`` (Float64, [rad/s]). OVITO maps ``id``, ``radius`` and ``v`` to its
+  ``Particle Identifier``, ``Radius`` and ``Velocity`` properties and keeps ``omega`` by name.
+  Field data ``TimeValue`` holds the frame's time [s]; it follows the ``<Piece>``, because
+  OVITO does not recognise a file with anything before it.
+- ``snapshots/walls_k.vtp``: two line segments across the box width, cell 0 at the piston's
+  (or bottom wall's) height and cell 1 at the lid's (or top wall's); cell data ``wall``
+  (0 = piston, 1 = lid) and ``height`` [m]. Absent for a box periodic in z.
 
-``snapshots.pvd`` lists every file with its ``timestep`` (simulated seconds) and ``part``
-(0 = particles, 1 = piston, 2 = lid), so a viewer loads the three as separate objects.
+``snapshots.pvd`` lists the particle frames with their times (one data set per time, so OVITO
+and ParaView count one frame per snapshot); ``walls.pvd`` lists the walls the same way.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+import base64
+import math
+import xml.etree.ElementTree as ET
+import zlib
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-__all__ = ["PvdEntry", "particles_vtp", "segment_vtp", "pvd", "write_snapshots"]
+__all__ = ["FORMATS", "PvdEntry", "particles_vtp", "pvd", "read_frame", "read_pvd", "read_vtp",
+           "walls_vtp", "write_snapshots"]
 
-PART_PARTICLES, PART_PISTON, PART_LID = 0, 1, 2
+Format = Literal["binary", "ascii"]
+FORMATS: tuple[str, ...] = ("binary", "ascii")
+
+WALL_PISTON, WALL_LID = 0, 1
+
+_VTK_TYPES: dict[str, np.dtype[Any]] = {
+    "Int8": np.dtype("<i1"), "UInt8": np.dtype("<u1"), "Int16": np.dtype("<i2"),
+    "UInt16": np.dtype("<u2"), "Int32": np.dtype("<i4"), "UInt32": np.dtype("<u4"),
+    "Int64": np.dtype("<i8"), "UInt64": np.dtype("<u8"), "Float32": np.dtype("<f4"),
+    "Float64": np.dtype("<f8"),
+}
+_TYPE_NAMES = {v: k for k, v in _VTK_TYPES.items()}
 
 
-def _numbers(values: Iterable[float], per_line: int) -> str:
-    """Numbers as text, exactly round-tripping (Python's shortest repr), ``per_line`` a line."""
-    items = [repr(float(v)) for v in values]
+# ----- writing ---------------------------------------------------------------------------------
+
+
+def _text(values: np.ndarray, per_line: int) -> str:
+    """Numbers as text, ``per_line`` a line; floats in Python's shortest exact repr."""
+    flat = values.ravel()
+    if flat.dtype.kind == "f":
+        items = [repr(float(v)) for v in flat]
+    else:
+        items = [str(int(v)) for v in flat]
     return "\n".join(" ".join(items[i : i + per_line]) for i in range(0, len(items), per_line))
 
 
-def _integers(values: Iterable[int], per_line: int = 16) -> str:
-    items = [str(int(v)) for v in values]
-    return "\n".join(" ".join(items[i : i + per_line]) for i in range(0, len(items), per_line))
+def _binary(raw: bytes) -> str:
+    """``raw`` as VTK's inline binary: one base64 stream of a UInt64 byte count and the bytes
+    (the uncompressed form, the one binary form OVITO reads as well as VTK)."""
+    return base64.b64encode(np.array([len(raw)], dtype="<u8").tobytes() + raw).decode()
 
 
-def _array(name: str | None, vtk_type: str, body: str, components: int = 1) -> str:
-    attrs = f'type="{vtk_type}"'
-    if name is not None:
-        attrs += f' Name="{name}"'
+def _array(name: str, values: np.ndarray, fmt: Format, components: int = 1,
+           per_line: int = 8, tuples: bool = False) -> str:
+    data = np.ascontiguousarray(values, dtype=values.dtype.newbyteorder("<"))
+    attrs = f'type="{_TYPE_NAMES[data.dtype]}" Name="{name}"'
     if components != 1:
         attrs += f' NumberOfComponents="{components}"'
-    return f'<DataArray {attrs} format="ascii">\n{body}\n</DataArray>'
+    if tuples:  # field data arrays must state their length
+        attrs += f' NumberOfTuples="{data.size // components}"'
+    if fmt == "ascii":
+        body = _text(data, per_line)
+    elif fmt == "binary":
+        body = _binary(data.tobytes())
+    else:
+        raise ValueError(f"unknown snapshot format {fmt!r}; choose one of {', '.join(FORMATS)}")
+    return f'<DataArray {attrs} format="{fmt}">\n{body}\n</DataArray>\n'
 
 
-def _polydata(n_points: int, points: str, point_data: str, cells: str, n_verts: int,
-              n_lines: int) -> str:
+def _polydata(fmt: Format, n_points: int, points: np.ndarray, *, field: str = "",
+              point_data: str = "", cell_data: str = "", verts: int = 0,
+              lines: np.ndarray | None = None) -> str:
+    header = 'byte_order="LittleEndian"'
+    if fmt == "binary":
+        header += ' header_type="UInt64"'
+    cells = ""
+    n_lines = 0
+    if verts:
+        idx = np.arange(verts, dtype=np.int32)
+        cells += ("<Verts>\n" + _array("connectivity", idx, fmt, per_line=16)
+                  + _array("offsets", idx + 1, fmt, per_line=16) + "</Verts>\n")
+    if lines is not None:
+        n_lines = len(lines)
+        cells += ("<Lines>\n" + _array("connectivity", lines.ravel(), fmt, per_line=16)
+                  + _array("offsets", 2 * np.arange(1, n_lines + 1, dtype=np.int32), fmt,
+                           per_line=16) + "</Lines>\n")
     return (
         '<?xml version="1.0"?>\n'
-        '<VTKFile type="PolyData" version="0.1" byte_order="LittleEndian">\n'
+        f'<VTKFile type="PolyData" version="1.0" {header}>\n'
         "<PolyData>\n"
-        f'<Piece NumberOfPoints="{n_points}" NumberOfVerts="{n_verts}" '
+        f'<Piece NumberOfPoints="{n_points}" NumberOfVerts="{verts}" '
         f'NumberOfLines="{n_lines}" NumberOfStrips="0" NumberOfPolys="0">\n'
         f"{point_data}"
-        f"<Points>\n{points}\n</Points>\n"
+        f"{cell_data}"
+        "<Points>\n" + _array("Points", points, fmt, 3, per_line=3) + "</Points>\n"
         f"{cells}"
         "</Piece>\n"
+        f"{field}"
         "</PolyData>\n"
         "</VTKFile>\n"
     )
 
 
-def particles_vtp(snapshot: Mapping[str, Any], radius: float) -> str:
+def _time_field(time: float | None, fmt: Format) -> str:
+    if time is None:
+        return ""
+    value = np.array([time], dtype=np.float64)
+    return "<FieldData>\n" + _array("TimeValue", value, fmt, tuples=True) + "</FieldData>\n"
+
+
+def particles_vtp(snapshot: Mapping[str, Any], radius: float, fmt: Format = "binary") -> str:
     """The disks of one snapshot as VTK PolyData text.
 
     Args:
-        snapshot: ``x``, ``z``, ``vx``, ``vz``, ``omega`` arrays of equal length [SI].
+        snapshot: ``x``, ``z``, ``vx``, ``vz``, ``omega`` arrays of equal length [SI]; ``time``
+            [s], if present, is written as the field ``TimeValue``.
         radius: disk radius d/2 [m].
+        fmt: ``"binary"`` or ``"ascii"``.
     """
-    x = np.asarray(snapshot["x"], dtype=np.float64)
-    z = np.asarray(snapshot["z"], dtype=np.float64)
-    vx = np.asarray(snapshot["vx"], dtype=np.float64)
-    vz = np.asarray(snapshot["vz"], dtype=np.float64)
-    omega = np.asarray(snapshot["omega"], dtype=np.float64)
+    x, z, vx, vz, omega = (np.asarray(snapshot[k], dtype=np.float64).ravel()
+                           for k in ("x", "z", "vx", "vz", "omega"))
     n = x.size
     if not all(a.size == n for a in (z, vx, vz, omega)):
         raise ValueError("snapshot arrays differ in length")
     zeros = np.zeros(n)
-    points = _array(None, "Float64", _numbers(np.column_stack([x, z, zeros]).ravel(), 3), 3)
-    velocity = np.column_stack([vx, vz, zeros]).ravel()
     point_data = (
         '<PointData Scalars="radius" Vectors="v">\n'
-        + _array("id", "Int64", _integers(range(n))) + "\n"
-        + _array("radius", "Float64", _numbers(np.full(n, radius), 8)) + "\n"
-        + _array("v", "Float64", _numbers(velocity, 3), 3) + "\n"
-        + _array("omega", "Float64", _numbers(omega, 8)) + "\n"
+        + _array("id", np.arange(n, dtype=np.int32), fmt, per_line=16)
+        + _array("radius", np.full(n, float(radius)), fmt)
+        + _array("v", np.column_stack([vx, vz, zeros]), fmt, 3, per_line=3)
+        + _array("omega", omega, fmt)
         + "</PointData>\n"
     )
-    cells = (
-        "<Verts>\n"
-        + _array("connectivity", "Int64", _integers(range(n))) + "\n"
-        + _array("offsets", "Int64", _integers(range(1, n + 1))) + "\n"
-        + "</Verts>\n"
-    )
-    return _polydata(n, points, point_data, cells, n_verts=n, n_lines=0)
+    time = snapshot.get("time")
+    return _polydata(fmt, n, np.column_stack([x, z, zeros]),
+                     field=_time_field(None if time is None else float(time), fmt),
+                     point_data=point_data, verts=n)
 
 
-def segment_vtp(height: float, width: float) -> str:
-    """A horizontal line segment from (0, height) to (width, height): a piston or a lid."""
-    points = _array(None, "Float64", _numbers([0.0, height, 0.0, width, height, 0.0], 3), 3)
-    cells = (
-        "<Lines>\n"
-        + _array("connectivity", "Int64", "0 1") + "\n"
-        + _array("offsets", "Int64", "2") + "\n"
-        + "</Lines>\n"
+def walls_vtp(piston_z: float, lid_z: float, width: float, fmt: Format = "binary",
+              time: float | None = None) -> str:
+    """The piston (or bottom wall) and the lid (or top wall) as two horizontal line segments
+    from x = 0 to x = ``width``: cell 0 the piston, cell 1 the lid."""
+    heights = np.array([piston_z, lid_z], dtype=np.float64)
+    points = np.array([[0.0, piston_z, 0.0], [width, piston_z, 0.0],
+                       [0.0, lid_z, 0.0], [width, lid_z, 0.0]], dtype=np.float64)
+    cell_data = (
+        '<CellData Scalars="wall">\n'
+        + _array("wall", np.array([WALL_PISTON, WALL_LID], dtype=np.int32), fmt)
+        + _array("height", heights, fmt)
+        + "</CellData>\n"
     )
-    return _polydata(2, points, "", cells, n_verts=0, n_lines=1)
+    return _polydata(fmt, 4, points, field=_time_field(time, fmt), cell_data=cell_data,
+                     lines=np.array([[0, 1], [2, 3]], dtype=np.int32))
 
 
 @dataclass(frozen=True)
 class PvdEntry:
-    """One file of a ParaView collection."""
+    """One data set of a ParaView collection: a file and its time [s]."""
 
     time: float
-    part: int
-    name: str
     file: str
+    part: int = 0
 
 
 def pvd(entries: Sequence[PvdEntry]) -> str:
@@ -137,48 +206,185 @@ def pvd(entries: Sequence[PvdEntry]) -> str:
         "<Collection>",
     ]
     for e in entries:
-        lines.append(f'<DataSet timestep="{e.time!r}" part="{e.part}" '
-                     f"name={quoteattr(e.name)} file={quoteattr(e.file)}/>")
+        lines.append(f'<DataSet timestep="{float(e.time)!r}" part="{e.part}" '
+                     f"file={quoteattr(e.file)}/>")
     lines += ["</Collection>", "</VTKFile>", ""]
     return "\n".join(lines)
 
 
 def write_snapshots(out_dir: Path, snapshots: Sequence[Mapping[str, Any]], *, diameter: float,
-                    width: float, lid_height: float | None) -> list[Path]:
-    """Write ``snapshots/`` frames and ``snapshots.pvd`` into ``out_dir``.
+                    width: float, lid_height: float | None,
+                    fmt: Format = "binary") -> list[Path]:
+    """Write the ``snapshots/`` frames, ``snapshots.pvd`` and ``walls.pvd`` into ``out_dir``.
 
     Args:
         snapshots: dicts with ``x``, ``z``, ``vx``, ``vz``, ``omega``, ``time``, ``piston_z``.
         diameter: disk diameter [m].
         width: box width [m].
         lid_height: height of the lid (or top wall) [m]; None for a box periodic in z, which
-            has neither piston nor lid.
+            has neither piston nor lid (and so no ``walls.pvd``).
+        fmt: ``"binary"`` (the default) or ``"ascii"``.
 
     Returns:
         The paths written (nothing when there are no snapshots).
     """
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown snapshot format {fmt!r}; choose one of {', '.join(FORMATS)}")
     if not snapshots:
         return []
     folder = out_dir / "snapshots"
     folder.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    entries: list[PvdEntry] = []
+    frames: list[PvdEntry] = []
+    walls: list[PvdEntry] = []
 
-    def put(name: str, text: str, time: float, part: int, label: str) -> None:
+    def put(name: str, text: str) -> str:
         path = folder / name
         path.write_text(text, encoding="ascii")
         written.append(path)
-        entries.append(PvdEntry(time=time, part=part, name=label, file=f"snapshots/{name}"))
+        return f"snapshots/{name}"
 
     for k, snap in enumerate(snapshots):
         t = float(snap["time"])
-        put(f"frame_{k:04d}.vtp", particles_vtp(snap, diameter / 2), t, PART_PARTICLES,
-            "particles")
+        frames.append(PvdEntry(t, put(f"frame_{k:04d}.vtp", particles_vtp(snap, diameter / 2,
+                                                                          fmt))))
         if lid_height is not None:
-            put(f"piston_{k:04d}.vtp", segment_vtp(float(snap["piston_z"]), width), t,
-                PART_PISTON, "piston")
-            put(f"lid_{k:04d}.vtp", segment_vtp(lid_height, width), t, PART_LID, "lid")
-    index = out_dir / "snapshots.pvd"
-    index.write_text(pvd(entries), encoding="ascii")
-    written.append(index)
+            text = walls_vtp(float(snap["piston_z"]), lid_height, width, fmt, time=t)
+            walls.append(PvdEntry(t, put(f"walls_{k:04d}.vtp", text)))
+    for name, entries in (("snapshots.pvd", frames), ("walls.pvd", walls)):
+        if entries:
+            index = out_dir / name
+            index.write_text(pvd(entries), encoding="ascii")
+            written.append(index)
     return written
+
+
+# ----- reading ---------------------------------------------------------------------------------
+
+
+def _decode_binary(text: str, dtype: np.dtype[Any], header: np.dtype[Any],
+                   compressed: bool) -> np.ndarray:
+    """An inline binary DataArray body, as VTK's writer lays it out.
+
+    Uncompressed: one base64 stream, a byte count then the bytes. Compressed: the header
+    (number of blocks, block size, size of the last block, compressed size of each block) is
+    base64-encoded on its own, followed by the base64 of the compressed blocks; its length
+    follows from its first three words."""
+    s = "".join(text.split())
+    word = header.itemsize
+
+    def take(start: int, nbytes: int) -> tuple[bytes, int]:
+        chars = 4 * math.ceil(nbytes / 3)
+        return base64.b64decode(s[start : start + chars]), start + chars
+
+    if not compressed:  # one base64 stream: the byte count, then the bytes
+        raw = base64.b64decode(s)
+        size = int(np.frombuffer(raw[:word], dtype=header)[0])
+        return np.frombuffer(raw[word : word + size], dtype=dtype)
+    first, _ = take(0, 3 * word)
+    n_blocks, block, last = (int(v) for v in np.frombuffer(first[: 3 * word], dtype=header))
+    head, pos = take(0, (3 + n_blocks) * word)
+    sizes = [int(v) for v in np.frombuffer(head[3 * word : (3 + n_blocks) * word], dtype=header)]
+    data = base64.b64decode(s[pos:])
+    out = bytearray()
+    offset = 0
+    for i, size in enumerate(sizes):
+        chunk = zlib.decompress(data[offset : offset + size])
+        expected = last if (i == n_blocks - 1 and last) else block
+        if len(chunk) != expected:
+            raise ValueError("compressed VTK block has the wrong length")
+        out += chunk
+        offset += size
+    return np.frombuffer(bytes(out), dtype=dtype)
+
+
+def _values(array: ET.Element, header: np.dtype[Any], compressed: bool) -> np.ndarray:
+    dtype = _VTK_TYPES[array.get("type", "Float64")]
+    fmt = array.get("format", "ascii")
+    if fmt == "ascii":
+        kind = float if dtype.kind == "f" else int
+        values = np.array([kind(v) for v in (array.text or "").split()], dtype=dtype)
+    elif fmt == "binary":
+        values = _decode_binary(array.text or "", dtype, header, compressed)
+    else:
+        raise ValueError(f"VTK DataArray format {fmt!r} is not supported")
+    components = int(array.get("NumberOfComponents", "1"))
+    return values.reshape(-1, components) if components != 1 else values
+
+
+def read_vtp(path: str | Path) -> dict[str, np.ndarray]:
+    """Every data array of a PolyData file, ASCII or (compressed) inline binary, by name:
+    ``Points`` (n x 3), the point, cell and field data, and the cell arrays as
+    ``Verts/connectivity``, ``Lines/offsets``, ..."""
+    root = ET.parse(path).getroot()
+    if root.get("type") != "PolyData":
+        raise ValueError(f"'{path}' is not VTK PolyData")
+    if root.get("byte_order", "LittleEndian") != "LittleEndian":
+        raise ValueError(f"'{path}' is big-endian; only little-endian files are read")
+    header = _VTK_TYPES[root.get("header_type", "UInt32")]
+    compressor = root.get("compressor")
+    if compressor not in (None, "vtkZLibDataCompressor"):
+        raise ValueError(f"'{path}': compressor {compressor} is not supported")
+    out: dict[str, np.ndarray] = {}
+    for section in root.iter():
+        if section.tag in ("Points", "PointData", "CellData", "FieldData", "Verts", "Lines",
+                           "Strips", "Polys"):
+            for array in section.findall("DataArray"):
+                name = array.get("Name") or ""
+                if section.tag == "Points":
+                    name = "Points"
+                elif section.tag in ("Verts", "Lines", "Strips", "Polys"):
+                    name = f"{section.tag}/{name}"
+                out[name] = _values(array, header, compressor is not None)
+    return out
+
+
+def read_pvd(path: str | Path) -> list[PvdEntry]:
+    """The data sets of a ParaView collection, in file order."""
+    root = ET.parse(path).getroot()
+    entries = []
+    for d in root.findall("Collection/DataSet"):
+        time, file = d.get("timestep"), d.get("file")
+        if time is None or file is None:
+            raise ValueError(f"'{path}': a <DataSet> without its timestep or file")
+        entries.append(PvdEntry(float(time), file, int(d.get("part", "0"))))
+    return entries
+
+
+def read_frame(out_dir: str | Path, frame: int = -1) -> dict[str, Any]:
+    """One snapshot of a run directory, read back from its VTK files.
+
+    Returns:
+        ``x``, ``z`` (disk centres [m]), ``vx``, ``vz`` [m/s], ``omega`` [rad/s], ``id``,
+        ``radius`` [m], ``time`` [s], ``piston_z`` and ``lid_z`` (heights of the piston and the
+        lid [m], None when absent).
+    """
+    d = Path(out_dir)
+    entries = read_pvd(d / "snapshots.pvd")
+    frames = [e for e in entries if e.part == 0]
+    if not frames:
+        raise FileNotFoundError(f"no snapshots in '{d}'")
+    chosen = frames[frame]
+    arrays = read_vtp(d / chosen.file)
+    if "Points" not in arrays:
+        raise ValueError(f"'{d / chosen.file}' has no <Points> array")
+    points = arrays["Points"].reshape(-1, 3)
+    n = len(points)
+    v = arrays.get("v", np.full((n, 3), math.nan)).reshape(-1, 3)
+    heights: dict[str, float | None] = {"piston": None, "lid": None}
+    if (d / "walls.pvd").is_file():
+        for e in read_pvd(d / "walls.pvd"):
+            if e.time == chosen.time:
+                walls = read_vtp(d / e.file)
+                for wall, h in zip(walls["wall"], walls["height"], strict=True):
+                    heights["piston" if wall == WALL_PISTON else "lid"] = float(h)
+    else:  # the layout before walls.pvd: piston and lid as parts 1 and 2 of snapshots.pvd
+        for e in entries:
+            if e.part in (1, 2) and e.time == chosen.time:
+                pts = read_vtp(d / e.file)["Points"].reshape(-1, 3)
+                heights["piston" if e.part == 1 else "lid"] = float(pts[0, 1])
+    return {"x": points[:, 0], "z": points[:, 1], "vx": v[:, 0], "vz": v[:, 1],
+            "omega": arrays.get("omega", np.full(n, math.nan)),
+            "id": arrays.get("id", np.arange(n)),
+            "radius": arrays.get("radius", np.full(n, math.nan)),
+            "time": chosen.time, "piston_z": heights["piston"], "lid_z": heights["lid"]}
