@@ -122,10 +122,11 @@ def test_walls_and_periodic_have_no_piston() -> None:
 
 
 def test_static_floor_needs_seconds() -> None:
+    # Every problem of a box without a piston at once (tests/test_no_piston_problems.py).
     err = error_for({"piston.amplitude": 0.0})
-    assert err.keys == ["run.warmup_seconds"]
+    assert err.keys == ["run.warmup_seconds", "run.measure_seconds", "run.sample_interval"]
     err = error_for({"piston.amplitude": 0.0, "run.warmup_periods": 3})
-    assert err.keys == ["run.warmup_periods"]
+    assert err.keys == ["run.warmup_periods", "run.measure_seconds", "run.sample_interval"]
     err = error_for({"piston.amplitude": 0.0, "run.warmup_seconds": 1,
                      "run.measure_seconds": 1})
     assert err.keys == ["run.sample_interval"]

@@ -3,7 +3,9 @@ height, run lengths in seconds, snapshot times, the restitution laws), and the c
 involve several keys (the disks fit in the box, the lid clears the piston, ...).
 
 :func:`resolve` runs the steps in order, each a function named after what it derives; the first
-problem found raises a :class:`~vibrobox.errors.ConfigError` naming its key. The result is a
+problem found raises a :class:`~vibrobox.errors.ConfigError` naming its key, except for a box
+without a piston, whose problems (a piston amplitude, run lengths or sampling given in periods,
+the lengths in seconds missing) are all reported together in one ConfigError. The result is a
 frozen :class:`Resolved` record kept with the config.
 """
 
@@ -26,6 +28,7 @@ from vibrobox.config.limits import (
     MAX_SAMPLES,
 )
 from vibrobox.config.messages import fmt_num, missing, problem
+from vibrobox.errors import ConfigError
 
 if TYPE_CHECKING:
     from pydantic import BaseModel
@@ -112,6 +115,7 @@ def resolve(cfg: Config) -> Resolved:
     disks = _disks(cfg)
     height = _height(cfg, disks.layers * cfg.system.diameter)
     piston = _piston(cfg)
+    _check_without_piston(cfg, piston)
     area_fraction = _area_fraction(cfg, disks, height.height, piston.amplitude)
     warmup_seconds = _run_seconds(cfg, piston, "warmup_periods", "warmup_seconds",
                                   DEFAULT_WARMUP_PERIODS)
@@ -206,14 +210,8 @@ def _height(cfg: Config, rest_height: float) -> _Height:
 def _piston(cfg: Config) -> _Piston:
     """The effective amplitude (0 for a box without a piston) and the period."""
     b, p = cfg.boundary, cfg.piston
-    if b.z == "piston-lid":
-        amplitude = p.amplitude
-    else:
-        if "amplitude" in p.model_fields_set and p.amplitude != 0:
-            raise problem("piston.amplitude", p.amplitude,
-                          f'must be 0 (or left out) when boundary.z = "{b.z}": '
-                          f"that box has no piston")
-        amplitude = 0.0
+    # A box of another kind with an amplitude is refused by _check_without_piston.
+    amplitude = p.amplitude if b.z == "piston-lid" else 0.0
     if amplitude > 0 and not p.frequency > 0:
         raise problem("piston.frequency", p.frequency, "must be > 0 when piston.amplitude > 0")
     has_piston = amplitude > 0
@@ -221,6 +219,41 @@ def _piston(cfg: Config) -> _Piston:
                  else "there is no piston (piston.amplitude = 0)")
     return _Piston(amplitude=amplitude, has_piston=has_piston,
                    period=1.0 / p.frequency if has_piston else None, no_piston=no_piston)
+
+
+def _check_without_piston(cfg: Config, piston: _Piston) -> None:
+    """A box without a piston has no period: its run lengths and sampling must be given in
+    seconds, and a box other than piston-lid takes no amplitude. Every such problem at once."""
+    if piston.has_piston:
+        return
+    b, p, run = cfg.boundary, cfg.piston, cfg.run
+    found: list[ConfigError] = []
+    if b.z != "piston-lid" and "amplitude" in p.model_fields_set and p.amplitude != 0:
+        found.append(problem("piston.amplitude", p.amplitude,
+                             f'must be 0 (or left out) when boundary.z = "{b.z}": '
+                             f"that box has no piston"))
+    for periods_key, seconds_key in (("warmup_periods", "warmup_seconds"),
+                                     ("measure_periods", "measure_seconds")):
+        if getattr(run, seconds_key) is not None:
+            continue
+        if getattr(run, periods_key) is not None:
+            found.append(problem(f"run.{periods_key}", getattr(run, periods_key),
+                                 f"{piston.no_piston}, so give the length in seconds: "
+                                 f"run.{seconds_key}"))
+        else:
+            found.append(missing(f"run.{seconds_key}",
+                                 f"{piston.no_piston}, so run lengths are given in seconds"))
+    if run.sample_interval is None:
+        if run.samples_per_period is not None:
+            found.append(problem("run.samples_per_period", run.samples_per_period,
+                                 f"{piston.no_piston}, so give the sampling in seconds: "
+                                 f"run.sample_interval"))
+        else:
+            found.append(missing("run.sample_interval",
+                                 f"{piston.no_piston}, so sampling is given in seconds"))
+    if found:
+        problems = [item for error in found for item in error.problems]
+        raise ConfigError("\n".join(message for _, message in problems), problems)
 
 
 def _area_fraction(cfg: Config, disks: _Disks, height: float, amplitude: float) -> float:
