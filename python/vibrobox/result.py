@@ -26,8 +26,8 @@ class Result:
         summary: the engine's summary (time-averaged observables, each ``X`` with its standard
             error ``X_err`` from block averages; counts; ``simulated_seconds``,
             ``measured_seconds``) plus ``wall_seconds``, ``collisions_per_second``,
-            ``events_per_second`` (for this run call), ``partial``, ``seed`` and
-            ``vibrobox_version``.
+            ``events_per_second`` (over the whole run: every session, resumed ones included),
+            ``partial``, ``seed`` and ``vibrobox_version``.
         timeseries: one row per sample, warm-up included: ``time``, ``piston_phase``,
             ``piston_z``, ``kinetic_energy``, ``rotational_energy``, ``potential_energy``,
             ``pair_collisions``, ``lid_momentum``, ``piston_momentum``, ``measuring`` (True
@@ -39,6 +39,10 @@ class Result:
         snapshots: the snapshots taken at ``config.resolved.snapshot_times``, each a dict with
             ``x``, ``z``, ``vx``, ``vz``, ``omega`` (numpy arrays) and ``time``, ``piston_z``.
         counters: the engine's event counters at the end of the run.
+        stopped_by: ``"SIGINT"`` or ``"SIGTERM"`` when a signal stopped the run early, else
+            None.
+        checkpoint: the checkpoint :meth:`Simulation.run` wrote when it returned (with
+            ``checkpoint=PATH``), else None.
     """
 
     config: Config
@@ -48,10 +52,12 @@ class Result:
     profiles_phase: pd.DataFrame
     snapshots: list[dict[str, Any]] = field(default_factory=list)
     counters: dict[str, int] = field(default_factory=dict)
+    stopped_by: str | None = None
+    checkpoint: Path | None = None
 
     @property
     def partial(self) -> bool:
-        """True when the run stopped before its end time (Ctrl-C)."""
+        """True when the run stopped before its end time (Ctrl-C, SIGTERM)."""
         return bool(self.summary.get("partial", False))
 
     def write(self, out_dir: str | Path, *, force: bool = False) -> Path:

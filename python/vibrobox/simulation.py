@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import re
+import signal
+import threading
 import time as _time
+import warnings
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from types import ModuleType
@@ -23,7 +27,7 @@ from vibrobox.errors import ConfigError, EngineError
 from vibrobox.io.atomic import write_bytes
 from vibrobox.result import Result, profile_frames, py_scalar, snapshot_dict, timeseries_frame
 
-__all__ = ["Simulation", "Result", "ProgressCallback"]
+__all__ = ["CheckpointWarning", "ProgressCallback", "Result", "Simulation"]
 
 #: ``progress(time, end_time, events_per_second)``, called between chunks of events.
 ProgressCallback = Callable[[float, float, float], None]
@@ -212,21 +216,72 @@ class Simulation:
 
     # ----- running -----------------------------------------------------------------------
 
-    def advance(self, until: float, max_events: int | None = None) -> bool:
-        """Process the events up to simulated time ``until`` (at most ``max_events`` of them).
+    @property
+    def wall_seconds(self) -> float:
+        """Wall time spent advancing this run so far [s], summed over every session: a
+        simulation continued from a checkpoint starts from the total the checkpoint carries."""
+        return self._wall_seconds
+
+    def advance(self, until: float | None = None, max_events: int | None = None) -> bool:
+        """Process the events up to simulated time ``until`` (default: the end of the run).
 
         This is the low-level step :meth:`run` is built on; warm-up, measurement, sampling and
         snapshots happen inside the engine by simulated time, exactly as in :meth:`run`.
 
+        The contract:
+
+        - ``until`` must not be past :attr:`end_time`: a run has a fixed end (warm-up plus
+          measurement), after which nothing is measured, sampled or recorded, so time beyond it
+          would describe nothing; asking for it raises ValueError (make the run longer with
+          ``run.measure_periods`` or ``run.measure_seconds`` instead). An ``until`` at or before
+          the current :attr:`time` processes nothing and returns True.
+        - ``max_events=None`` means no limit: the clock reaches ``until``. The engine is driven
+          in chunks of about 0.2 s of wall time, so Ctrl-C (KeyboardInterrupt) is honoured
+          between chunks, leaving the simulation consistent and able to continue.
+        - ``max_events=N`` processes at most N events (also in chunks).
+        - The engine's watchdog (``run.watchdog_events``) still raises EngineError on a stall.
+
         Returns:
-            True when the clock reached ``until``; False when ``max_events`` ran out first.
+            True when the clock reached ``until``; False when ``max_events`` ran out first
+            (never with ``max_events=None``).
+
+        Raises:
+            ValueError: ``until`` is NaN or past :attr:`end_time`, or ``max_events`` < 0.
+            EngineError: the watchdog fired or the engine failed.
         """
-        limit = _MAX_CHUNK_EVENTS if max_events is None else int(max_events)
-        with _engine_errors(self._core):
-            return bool(self._engine.advance(float(until), limit))
+        end = self.end_time
+        target = end if until is None else float(until)
+        if math.isnan(target):
+            raise ValueError("advance(until=nan): until must be a time in seconds")
+        if target > end:
+            raise ValueError(
+                f"advance(until={target!r}) is past the end of the run (end_time = {end!r} s: "
+                f"warm-up plus measurement); nothing is measured or recorded after it. Make "
+                f"the run longer (run.measure_periods or run.measure_seconds) to simulate more")
+        remaining: int | None = None
+        if max_events is not None:
+            remaining = int(max_events)
+            if remaining < 0:
+                raise ValueError(f"advance(max_events={max_events!r}): must be >= 0 or None")
+        mark = _time.perf_counter()
+        try:
+            while True:
+                limit = self._chunk_events if remaining is None else min(self._chunk_events,
+                                                                         remaining)
+                if self._chunk(target, limit):
+                    return True
+                if remaining is not None:
+                    remaining -= limit
+                    if remaining <= 0:
+                        return False
+        finally:
+            self._wall_seconds += _time.perf_counter() - mark
 
     def run(self, progress: ProgressCallback | None = None,
-            check_every: int | None = None) -> Result:
+            check_every: int | None = None, *,
+            checkpoint: str | Path | None = None,
+            checkpoint_every: float | None = None,
+            handle_signals: bool = True) -> Result:
         """Run to the end time and return what was measured.
 
         What happens, in simulated time t (t = 0: piston at its lowest point):
@@ -249,14 +304,36 @@ class Simulation:
            processed.
 
         The engine is driven in chunks of events, each about 0.2 s of wall time, with the GIL
-        released. Between chunks ``progress(time, end_time, events_per_second)`` is called (if
-        given) and Ctrl-C is honoured: a KeyboardInterrupt stops the run cleanly between chunks
-        and the Result returned is marked ``partial=True``. Its averages cover the measurement
-        so far (``summary["measured_seconds"]`` says how long), their errors the blocks
-        completed so far (NaN until two are); its time series, profiles and snapshots hold
-        what was recorded up to the interruption. Calling :meth:`run` again continues from
-        where it stopped; calling it after the end returns the same results without running
-        anything.
+        released. Between chunks, in this order: ``progress(time, end_time,
+        events_per_second)`` is called (if given); the checkpoint is written if
+        ``checkpoint_every`` seconds of wall time have passed since the last one; and the run
+        stops if it was asked to.
+
+        Stopping early. With ``handle_signals`` (the default) and when called from the main
+        thread, :meth:`run` installs its own handlers for SIGTERM (a cluster's walltime kill)
+        and, if Python's default Ctrl-C handler is in place, for SIGINT, for the duration of
+        the run only (the previous handlers are restored before it returns). A signal only sets
+        a flag; the run stops at the next chunk boundary (within about 0.2 s), never in the
+        middle of anything. A KeyboardInterrupt raised by other means (a handler of your own,
+        ``handle_signals=False``) is caught and stops the run the same way. A run stopped early
+        returns a Result marked ``partial=True`` (``Result.stopped_by`` names the signal): its
+        averages cover the measurement so far (``summary["measured_seconds"]`` says how long),
+        their errors the blocks completed so far (NaN until two are); its time series, profiles
+        and snapshots hold what was recorded up to the stop. Calling :meth:`run` again continues
+        from where it stopped; calling it after the end returns the same results without
+        running anything.
+
+        Checkpoints. With ``checkpoint = PATH``, :meth:`save_checkpoint` writes PATH
+        atomically (the file is always the previous checkpoint or the new one) every
+        ``checkpoint_every`` seconds of wall time (if given) and once more when the run returns,
+        stopped early or complete, so PATH then holds exactly the state the Result describes;
+        :meth:`from_checkpoint` continues it bit-identically. A checkpoint that cannot be
+        written gives a :class:`CheckpointWarning` and the run goes on (``Result.checkpoint``
+        is None when the last one failed).
+
+        ``summary["wall_seconds"]`` is the wall time of the whole run, summed over every
+        session (see :attr:`wall_seconds`); ``collisions_per_second`` and
+        ``events_per_second`` are the run's totals divided by it.
 
         With ``check_every = N``, chunks are at most N events long and :meth:`check` runs after
         each one (so at least every N events): overlaps, containment and the calendar.
@@ -264,34 +341,71 @@ class Simulation:
         Raises:
             EngineError: the watchdog fired (too many events without time advancing) or an
                 invariant broke.
+            ValueError: ``checkpoint_every`` without ``checkpoint``, or not > 0.
         """
+        if checkpoint_every is not None:
+            if checkpoint is None:
+                raise ValueError("checkpoint_every needs checkpoint=PATH to write to")
+            if not checkpoint_every > 0:
+                raise ValueError(f"checkpoint_every = {checkpoint_every!r}: must be > 0 seconds")
+        path = None if checkpoint is None else Path(checkpoint)
         end = self.end_time
-        start_counts = self.counters()
-        wall_start = _time.perf_counter()
-        interrupted = False
-        try:
-            done = self.time >= end
-            while not done:
-                chunk_start = _time.perf_counter()
-                events_before = self._engine_events()
-                limit = self._chunk_events if check_every is None else min(self._chunk_events,
-                                                                           int(check_every))
-                done = self.advance(end, limit)
-                if check_every is not None:
-                    self.check()
-                chunk_wall = _time.perf_counter() - chunk_start
-                chunk_events = self._engine_events() - events_before
-                self._retune_chunk(chunk_events, chunk_wall)
-                if progress is not None:
-                    rate = chunk_events / chunk_wall if chunk_wall > 0 else 0.0
-                    progress(self.time, end, rate)
-        except KeyboardInterrupt:
-            interrupted = True
-        wall = _time.perf_counter() - wall_start
-        self._wall_seconds += wall
-        return self._result(start_counts, wall, partial=interrupted or self.time < end)
+        stop = _Stop()
+        reported: set[str] = set()
+        mark = last_checkpoint = _time.perf_counter()
+        with _stop_on_signals(stop, enabled=handle_signals):
+            try:
+                done = self.time >= end
+                while not done and stop.signal is None:
+                    chunk_start = _time.perf_counter()
+                    events_before = self._engine_events()
+                    limit = self._chunk_events if check_every is None else min(
+                        self._chunk_events, int(check_every))
+                    done = self._chunk(end, limit)
+                    if check_every is not None:
+                        self.check()
+                    now = _time.perf_counter()
+                    self._wall_seconds += now - mark
+                    mark = now
+                    if progress is not None:
+                        chunk_wall = now - chunk_start
+                        chunk_events = self._engine_events() - events_before
+                        rate = chunk_events / chunk_wall if chunk_wall > 0 else 0.0
+                        progress(self.time, end, rate)
+                    if (path is not None and checkpoint_every is not None and not done
+                            and _time.perf_counter() - last_checkpoint >= checkpoint_every):
+                        self._try_checkpoint(path, reported)
+                        last_checkpoint = _time.perf_counter()
+            except KeyboardInterrupt:
+                stop.signal = stop.signal or "SIGINT"
+            self._wall_seconds += _time.perf_counter() - mark
+            result = self._result(partial=self.time < end)
+            result.stopped_by = stop.signal if result.partial else None
+            if path is not None:
+                result.checkpoint = self._try_checkpoint(path, reported)
+        return result
 
     # ----- internals ---------------------------------------------------------------------
+
+    def _chunk(self, until: float, limit: int) -> bool:
+        """One call into the engine (at most ``limit`` events), then retune the chunk size."""
+        start = _time.perf_counter()
+        before = self._engine_events()
+        with _engine_errors(self._core):
+            done = bool(self._engine.advance(until, limit))
+        self._retune_chunk(self._engine_events() - before, _time.perf_counter() - start)
+        return done
+
+    def _try_checkpoint(self, path: Path, reported: set[str]) -> Path | None:
+        """Write the checkpoint; on failure warn (once per distinct error) and go on."""
+        try:
+            return self.save_checkpoint(path)
+        except OSError as exc:
+            message = f"could not write the checkpoint '{path}': {exc}; the run goes on"
+            if message not in reported:
+                reported.add(message)
+                warnings.warn(message, CheckpointWarning, stacklevel=3)
+            return None
 
     def _engine_events(self) -> int:
         return int(self._engine.counters()["events"])
@@ -304,19 +418,18 @@ class Simulation:
         target = min(max(target, self._chunk_events / 4), self._chunk_events * 4)
         self._chunk_events = int(min(max(target, _MIN_CHUNK_EVENTS), _MAX_CHUNK_EVENTS))
 
-    def _result(self, start_counts: Mapping[str, int], wall: float, *, partial: bool) -> Result:
+    def _result(self, *, partial: bool) -> Result:
         with _engine_errors(self._core):
             summary = {k: py_scalar(v) for k, v in self._engine.summary().items()}
             timeseries = timeseries_frame(self._engine.timeseries())
             profiles, profiles_phase = profile_frames(self._engine.profiles())
             snapshots = [snapshot_dict(s) for s in self._engine.snapshots()]
             counters = {k: int(v) for k, v in self._engine.counters().items()}
-        collisions = counters.get("collisions", 0) - start_counts.get("collisions", 0)
-        events = counters.get("events", 0) - start_counts.get("events", 0)
+        wall = self._wall_seconds
         summary.update(
             wall_seconds=wall,
-            collisions_per_second=collisions / wall if wall > 0 else 0.0,
-            events_per_second=events / wall if wall > 0 else 0.0,
+            collisions_per_second=counters.get("collisions", 0) / wall if wall > 0 else 0.0,
+            events_per_second=counters.get("events", 0) / wall if wall > 0 else 0.0,
             partial=bool(partial),
             seed=self.config.seed,
             vibrobox_version=__version__,
@@ -324,3 +437,40 @@ class Simulation:
         return Result(config=self.config, summary=summary, timeseries=timeseries,
                       profiles=profiles, profiles_phase=profiles_phase, snapshots=snapshots,
                       counters=counters)
+
+
+class CheckpointWarning(RuntimeWarning):
+    """A checkpoint could not be written; the run went on without it."""
+
+
+class _Stop:
+    """Why a run should stop (set by the signal handlers), checked between chunks."""
+
+    def __init__(self) -> None:
+        self.signal: str | None = None
+
+
+@contextlib.contextmanager
+def _stop_on_signals(stop: _Stop, *, enabled: bool) -> Iterator[None]:
+    """For the duration of the block: SIGTERM, and SIGINT if Python's default Ctrl-C handler
+    is installed, set ``stop.signal`` instead of killing the process or raising at an
+    arbitrary point. Only in the main thread (where Python runs signal handlers); the previous
+    handlers are restored on exit."""
+    if not enabled or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        stop.signal = stop.signal or signal.Signals(signum).name
+
+    previous: dict[signal.Signals, Any] = {}
+    wanted = [signal.SIGTERM]
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        wanted.append(signal.SIGINT)
+    try:
+        for signum in wanted:
+            previous[signum] = signal.signal(signum, handler)
+        yield
+    finally:
+        for signum, old in previous.items():
+            signal.signal(signum, old)
