@@ -16,14 +16,24 @@ An existing non-empty directory is never overwritten unless ``force`` is given. 
 files are first written into a fresh temporary directory next to ``DIR`` and renamed into place
 at the end, so an interrupted or failed write never leaves a half-written ``DIR`` behind, and
 with ``force`` the old contents are removed only once the new ones are complete.
+
+Before a long run, :func:`check_output_location` finds out whether ``DIR`` can be written at
+all (a path under a file, a read-only file system, no permission); after it,
+:func:`write_result_or_fallback` puts the results somewhere else, and says where, if ``DIR``
+failed anyway.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
+import secrets
 import shutil
-from collections.abc import Mapping
+import tempfile
+import time
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -38,11 +48,15 @@ if TYPE_CHECKING:
 
 __all__ = [
     "OUTPUT_FILES",
+    "OutputNotWritableError",
     "check_output_dir",
+    "check_output_location",
+    "fallback_dirs",
     "json_text",
     "jsonable",
     "write_json",
     "write_result",
+    "write_result_or_fallback",
     "write_summary",
 ]
 
@@ -72,6 +86,76 @@ def check_output_dir(out_dir: str | Path, *, force: bool = False) -> Path:
                 f"output directory '{out}' exists and is not empty; choose another directory "
                 f"or pass --force to replace it")
     return out
+
+
+class OutputNotWritableError(OSError):
+    """The output directory cannot be created or written (the message names the path)."""
+
+
+def check_output_location(out_dir: str | Path, *, force: bool = False,
+                          keep: bool = True) -> Path:
+    """Check, before running, that the results can be written to ``out_dir``.
+
+    First the rules of :func:`check_output_dir`; then every missing parent directory is
+    created and a probe file is written to and removed from the parent, where the results are
+    assembled and renamed into place (and from ``out_dir`` itself when it exists: checkpoints
+    are written there). With ``keep=False`` (a dry run) the directories created for the probe
+    are removed again, so nothing is left behind.
+
+    Raises:
+        OutputExistsError: ``out_dir`` exists, is not empty and ``force`` is false.
+        NotADirectoryError: ``out_dir`` exists and is not a directory.
+        OutputNotWritableError: a parent is a file, or a directory cannot be created or written
+            to (read-only file system, permissions); the message names the path.
+    """
+    out = check_output_dir(out_dir, force=force)
+    parent = out.absolute().parent
+    created: list[Path] = []
+    try:
+        missing = [d for d in (parent, *parent.parents) if not d.exists()]
+        for d in (parent, *parent.parents):
+            if d.exists() or d.is_symlink():
+                if not d.is_dir():
+                    raise OutputNotWritableError(
+                        f"cannot create the output directory '{out}': '{d}' is a file, not a "
+                        f"directory")
+                break
+        for d in reversed(missing):
+            try:
+                d.mkdir()
+            except FileExistsError:
+                continue
+            except OSError as exc:
+                raise OutputNotWritableError(
+                    f"cannot create the output directory '{out}': cannot create '{d}': "
+                    f"{exc.strerror or exc}") from None
+            created.append(d)
+        for d in (parent, out) if out.is_dir() else (parent,):
+            _probe(d, out)
+    finally:
+        if not keep:
+            for d in reversed(created):
+                with contextlib.suppress(OSError):
+                    d.rmdir()
+    return out
+
+
+def _probe(directory: Path, out: Path) -> None:
+    probe = directory / f".vibrobox-probe-{secrets.token_hex(4)}"
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        try:
+            os.write(fd, b"vibrobox")
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(probe)
+        raise OutputNotWritableError(
+            f"cannot write the results to '{out}': '{directory}' is not writable: "
+            f"{exc.strerror or exc}") from None
 
 
 def jsonable(value: Any) -> Any:
@@ -117,8 +201,13 @@ def _write_files(result: Result, out: Path) -> None:
                     width=cfg.system.width, lid_height=lid, fmt=cfg.output.snapshot_format)
 
 
-def write_result(result: Result, out_dir: str | Path, *, force: bool = False) -> Path:
+def write_result(result: Result, out_dir: str | Path, *, force: bool = False,
+                 carry: Iterable[str | Path] = ()) -> Path:
     """Write all of ``result`` into ``out_dir`` (layout in the module docstring).
+
+    ``carry``: further files (a checkpoint) to put into the new directory under their own
+    names; they are linked (or copied) before the swap, so a file inside the ``out_dir`` being
+    replaced survives the replacement.
 
     Raises:
         OutputExistsError: ``out_dir`` exists, is not empty and ``force`` is false.
@@ -127,11 +216,67 @@ def write_result(result: Result, out_dir: str | Path, *, force: bool = False) ->
     tmp = temp_dir(out)
     try:
         _write_files(result, tmp)
+        for extra in carry:
+            _carry(Path(extra), tmp)
         _move_into_place(tmp, out, force=force)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+def _carry(path: Path, into: Path) -> None:
+    target = into / path.name
+    try:
+        os.link(path, target)
+    except OSError:
+        shutil.copy2(path, target)
+
+
+def fallback_dirs(out_dir: str | Path) -> list[Path]:
+    """Where :func:`write_result_or_fallback` tries to put results that ``out_dir`` refused, in
+    order: beside it, in the working directory, in the system's temporary directory; each named
+    ``<name>.fallback-<date>-<time>``."""
+    out = Path(out_dir)
+    name = f"{out.name or 'vibrobox-results'}.fallback-{time.strftime('%Y%m%d-%H%M%S')}"
+    places = [out.absolute().parent, Path.cwd(), Path(tempfile.gettempdir())]
+    unique: list[Path] = []
+    for place in places:
+        if place not in unique:
+            unique.append(place)
+    return [place / name for place in unique]
+
+
+def write_result_or_fallback(result: Result, out_dir: str | Path, *, force: bool = False,
+                             carry: Iterable[str | Path] = ()
+                             ) -> tuple[Path, OSError | None]:
+    """Write ``result`` into ``out_dir`` as :func:`write_result` does; if that fails (the
+    directory was filled, removed or made read-only during the run, the disk is full), write it
+    into the first of :func:`fallback_dirs` that works instead. Results are not lost unless
+    every place fails.
+
+    Returns:
+        ``(where, None)`` when ``out_dir`` worked, ``(fallback, error)`` when it did not.
+
+    Raises:
+        OSError: the error of ``out_dir`` when no fallback worked either.
+    """
+    carried = list(carry)
+    try:
+        return write_result(result, out_dir, force=force, carry=carried), None
+    except OSError as exc:
+        error = exc
+    for place in fallback_dirs(out_dir):
+        candidate = place
+        for k in range(2, 100):
+            if not (candidate.exists() or candidate.is_symlink()):
+                break
+            candidate = place.with_name(f"{place.name}-{k}")
+        try:
+            return write_result(result, candidate, carry=carried), error
+        except OSError:
+            continue
+    raise error
 
 
 def _move_into_place(tmp: Path, out: Path, *, force: bool) -> None:
