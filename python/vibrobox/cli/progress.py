@@ -1,16 +1,88 @@
-"""Progress displays (rich): one run's simulated time and event rate, a sweep's points."""
+"""Progress displays: one run's simulated time and event rate, a sweep's points.
+
+A run's progress goes to stderr. On a terminal it is a live rich bar; without one (a batch
+job's log, a pipe) it is a plain line every few seconds, because a bar redrawn in place would
+show up in a log only once, at the end. The time left is estimated from the simulated time per
+wall second measured over the last minute, and shown only once at least
+:data:`ESTIMATE_AFTER_SECONDS` of progress have been measured: before that (the first chunks,
+the bed still settling) an extrapolation says nothing.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import math
+import time
+from collections import deque
+from collections.abc import Callable
 from typing import Any
 
+from rich.console import Console
 from rich.progress import BarColumn, Progress, ProgressColumn, Task, TextColumn
 from rich.text import Text
 
 from vibrobox.cli.common import ERR, hms
 
-__all__ = ["RateColumn", "SimTimeColumn", "sweep_progress"]
+__all__ = ["ESTIMATE_AFTER_SECONDS", "RateColumn", "RunProgress", "SimTimeColumn", "TimeLeft",
+           "duration", "sweep_progress"]
+
+#: Wall seconds of measured progress before a time-left estimate is shown.
+ESTIMATE_AFTER_SECONDS = 5.0
+#: The estimate uses the simulated time per wall second over this many recent wall seconds.
+ESTIMATE_WINDOW_SECONDS = 60.0
+
+
+def duration(seconds: float) -> str:
+    """A wall-clock duration: ``H:MM:SS``, or ``D d HH:MM:SS`` from one day on."""
+    seconds = max(0, round(seconds))
+    days, rest = divmod(seconds, 86_400)
+    clock = f"{rest // 3600}:{rest % 3600 // 60:02d}:{rest % 60:02d}"
+    if days == 0:
+        return clock
+    return f"{days} d {rest // 3600:02d}:{rest % 3600 // 60:02d}:{rest % 60:02d}"
+
+
+class TimeLeft:
+    """The wall time left of a run, from its recent progress, or None while unknown.
+
+    ``update(wall, t)`` records that simulated time ``t`` was reached at wall time ``wall``.
+    The estimate is (end - t) divided by the simulated seconds per wall second over the last
+    :data:`ESTIMATE_WINDOW_SECONDS`; it is None until :data:`ESTIMATE_AFTER_SECONDS` of wall
+    time have passed since the first record and the simulated time has moved.
+    """
+
+    def __init__(self, end: float, *, after: float = ESTIMATE_AFTER_SECONDS,
+                 window: float = ESTIMATE_WINDOW_SECONDS) -> None:
+        self.end, self.after, self.window = end, after, window
+        self._points: deque[tuple[float, float]] = deque()
+        self._first: float | None = None
+
+    def update(self, wall: float, t: float) -> None:
+        if self._first is None:
+            self._first = wall
+        self._points.append((wall, t))
+        while len(self._points) > 2 and wall - self._points[1][0] >= self.window:
+            self._points.popleft()
+
+    def seconds(self) -> float | None:
+        if self._first is None or len(self._points) < 2:
+            return None
+        (w0, t0), (w1, t1) = self._points[0], self._points[-1]
+        if w1 - self._first < self.after or not t1 > t0 or not w1 > w0:
+            return None
+        if t1 >= self.end:
+            return 0.0
+        left = (self.end - t1) * (w1 - w0) / (t1 - t0)
+        return left if math.isfinite(left) else None
+
+
+class _TimeLeftColumn(ProgressColumn):
+    """The estimated wall time left (from :class:`TimeLeft`, not rich's early guess)."""
+
+    def render(self, task: Task) -> Text:
+        left = task.fields.get("left")
+        return Text(f"{duration(left)} left" if left is not None else "-:--:-- left",
+                    style="yellow")
 
 
 class RateColumn(ProgressColumn):
@@ -27,6 +99,79 @@ class SimTimeColumn(ProgressColumn):
     def render(self, task: Task) -> Text:
         total = task.total or 0.0
         return Text(f"t = {task.completed:.4g} / {total:.4g} s", style="green")
+
+
+class RunProgress:
+    """The progress of one run, as the ``progress`` callback of :meth:`Simulation.run`.
+
+    ``live=None`` chooses by the console: a rich bar on a terminal, otherwise a plain line
+    every ``every`` seconds of wall time (and one at the end), such as (on one line)::
+
+        progress: measuring t = 12.5 / 5002 s (0.2 %), 1.35 M events/s, 0:00:10 elapsed,
+        0:06:10 left
+
+    Use it as a context manager around the run.
+    """
+
+    def __init__(self, start: float, end: float, warmup_end: float, *,
+                 console: Console = ERR, live: bool | None = None, every: float = 10.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.end, self.warmup_end = end, warmup_end
+        self.console = console
+        self.live = console.is_terminal if live is None else live
+        self.every = every
+        self.clock = clock
+        self.left = TimeLeft(end)
+        self._started = clock()
+        self._last_line = self._started
+        self._last: tuple[float, float] | None = None
+        self._pending = False
+        self.left.update(self._started, start)
+        self._bar: Progress | None = None
+        self._task: Any = None
+
+    def __enter__(self) -> RunProgress:
+        if self.live:
+            columns = (TextColumn("{task.description:<10}"), BarColumn(), SimTimeColumn(),
+                       RateColumn(), _TimeLeftColumn())
+            self._bar = Progress(*columns, console=self.console, transient=False)
+            self._bar.__enter__()
+            self._task = self._bar.add_task(self._phase(0.0), total=self.end,
+                                            events_per_second=0.0, left=None)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(None, None, None)
+        elif self._pending and self._last is not None:
+            self._line(*self._last)
+
+    def _phase(self, t: float) -> str:
+        return "warm-up" if t < self.warmup_end else "measuring"
+
+    def __call__(self, t: float, end: float, rate: float) -> None:
+        now = self.clock()
+        self.left.update(now, t)
+        self._last = (t, rate)
+        self._pending = True
+        if self._bar is not None:
+            self._bar.update(self._task, completed=t, events_per_second=rate,
+                             description=self._phase(t), left=self.left.seconds())
+            return
+        if now - self._last_line >= self.every:
+            self._line(t, rate)
+
+    def _line(self, t: float, rate: float) -> None:
+        now = self.clock()
+        left = self.left.seconds()
+        fraction = t / self.end if self.end > 0 else 1.0
+        text = (f"progress: {self._phase(t)} t = {t:.4g} / {self.end:.4g} s "
+                f"({100 * fraction:.1f} %), {rate / 1e6:.2f} M events/s, "
+                f"{duration(now - self._started)} elapsed, "
+                + (f"{duration(left)} left" if left is not None else "time left: estimating"))
+        self.console.print(text, markup=False, highlight=False, soft_wrap=True)
+        self._last_line = now
+        self._pending = False
 
 
 class _PointsColumn(ProgressColumn):
