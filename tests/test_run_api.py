@@ -1,6 +1,6 @@
 """The Python API's run contract, with the compiled engine and real processes and signals:
 `Simulation.advance` (no hidden event cap, no running past the end), `Simulation.run` with
-checkpoints and SIGTERM, the wall time of a resumed run."""
+checkpoints and SIGTERM, the wall time of a resumed run, and the cost estimate."""
 
 from __future__ import annotations
 
@@ -196,3 +196,30 @@ def test_api_run_stopped_by_sigterm_continues_bit_identically(tmp_path: Path) ->
     final = json.loads((resumed_dir / "summary.json").read_text())
     assert final["partial"] is False
     assert final["wall_seconds"] > partial["wall_seconds"], "the first session's wall time lost"
+
+
+# ----- the cost estimate --------------------------------------------------------------------
+
+
+def test_cost_estimate_is_within_a_factor_of_two_of_the_run() -> None:
+    from vibrobox.cost import estimate_cost
+
+    cfg = vb.Config.default().with_overrides({"system.layers": 1.5,
+                                              "run.measure_periods": 4000})
+    estimate = estimate_cost(cfg, budget=1.0)
+    assert not estimate.exact
+    assert 0 < estimate.calibration_simulated_seconds < estimate.end_time
+    result = vb.Simulation(cfg).run()
+    events = result.summary["events"]
+    assert events / 2 < estimate.events < events * 2
+    assert result.summary["collisions"] / 2 < estimate.collisions < result.summary["collisions"] * 2
+    assert estimate.wall_seconds > 0
+
+
+def test_cost_estimate_of_a_short_run_is_measured() -> None:
+    from vibrobox.cost import estimate_cost
+
+    cfg = _small()
+    estimate = estimate_cost(cfg, budget=30.0)
+    assert estimate.exact
+    assert estimate.events == vb.Simulation(cfg).run().summary["events"]
