@@ -49,8 +49,10 @@ def test_sigterm_then_resume_is_bit_identical(tmp_path: Path) -> None:
     assert partial["partial"] is True
     assert partial["simulated_seconds"] < 300.0
 
+    resumed_at = time.monotonic()
     resumed = _vibrobox("run", "--resume", str(cut), "-q")
     _, err = resumed.communicate(timeout=300)
+    resumed_wall = time.monotonic() - resumed_at
     assert resumed.returncode == 0, err
     _, err = reference.communicate(timeout=300)
     assert reference.returncode == 0, err
@@ -61,6 +63,12 @@ def test_sigterm_then_resume_is_bit_identical(tmp_path: Path) -> None:
     b = pd.read_parquet(whole / "timeseries.parquet")
     assert a.equals(b)
     assert not (cut / "checkpoint.vbx").exists(), "a finished run keeps no checkpoint"
+
+    # wall_seconds is the total over both sessions: the first session's time, which the
+    # checkpoint carries, plus the second's (no more than the resumed process lived).
+    total = json.loads((cut / "summary.json").read_text())["wall_seconds"]
+    assert partial["wall_seconds"] > 0
+    assert partial["wall_seconds"] < total <= partial["wall_seconds"] + resumed_wall
 
 
 def test_resume_refuses_a_checkpoint_of_another_version(tmp_path: Path) -> None:

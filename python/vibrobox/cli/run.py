@@ -1,16 +1,32 @@
-"""``vibrobox run``: one simulation, with a progress bar, periodic checkpoints and resume."""
+"""``vibrobox run``: one simulation, with progress, periodic checkpoints, resume and a dry run.
+
+Where things go. The run works in one directory, its *work directory*: the checkpoint and, if
+the run is stopped, the partial results are written there. It is ``--out`` itself when that
+does not exist or is empty. When ``--out`` holds results and ``--force`` is given, the old
+results stay untouched until the new ones are complete: the work directory is then
+``OUT.partial-<date>-<time>`` beside it, holding also ``resume.json`` that says the results
+belong in OUT; ``vibrobox run --resume OUT.partial-...`` continues there and, once complete,
+replaces OUT with the results and removes the work directory.
+
+Nothing is lost at the end either: if the results cannot be written where they belong (the
+directory was removed, made read-only or filled during the run, the disk is full), they are
+written to a fallback directory (beside it, else in the working directory, else in the
+system's temporary directory), the message says where, and the exit code is 1.
+"""
 
 from __future__ import annotations
 
-import signal
+import contextlib
+import json
+import shutil
 import time
 import traceback
+import warnings
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from rich.markup import escape
-from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from vibrobox.cli.common import (
@@ -22,12 +38,17 @@ from vibrobox.cli.common import (
     fail,
     overrides,
 )
-from vibrobox.cli.progress import RateColumn, SimTimeColumn
+from vibrobox.cli.progress import RunProgress, duration
 from vibrobox.config import Config
 from vibrobox.errors import ConfigError, EngineError, OutputExistsError
 from vibrobox.io.atomic import make_dirs, write_text
 
-__all__ = ["CHECKPOINT_NAME", "run"]
+__all__ = ["CHECKPOINT_NAME", "RESUME_NAME", "run"]
+
+#: The checkpoint's file name inside a work directory.
+CHECKPOINT_NAME = "checkpoint.vbx"
+#: In a work directory beside OUT (``OUT.partial-...``): where the finished results belong.
+RESUME_NAME = "resume.json"
 
 
 def run(
@@ -39,7 +60,9 @@ def run(
     ] = None,
     out: Annotated[
         Path | None,
-        typer.Option("--out", "-o", help="Output directory (must not exist or be empty).",
+        typer.Option("--out", "-o", help="Output directory (must not exist or be empty, "
+                                         "unless --force). Required, except with --resume or "
+                                         "--dry-run.",
                      show_default=False),
     ] = None,
     set_: Annotated[
@@ -49,11 +72,13 @@ def run(
                      show_default=False),
     ] = None,
     force: Annotated[
-        bool, typer.Option("--force", help="Replace a non-empty output directory.")
+        bool, typer.Option("--force", help="Replace a non-empty output directory, once the new "
+                                           "results are complete (it is left untouched until "
+                                           "then).")
     ] = False,
     checkpoint_every: Annotated[
         float | None,
-        typer.Option("--checkpoint-every", help="Write a checkpoint into the output directory "
+        typer.Option("--checkpoint-every", help="Write a checkpoint into the work directory "
                                                 "every this many seconds of wall time.",
                      show_default=False, min=0.0),
     ] = None,
@@ -69,8 +94,22 @@ def run(
                                            "containment, calendar) every this many events.",
                      show_default=False, min=1),
     ] = None,
+    dry_run: Annotated[
+        bool,
+        typer.Option("--dry-run", help="Validate the config, check the output directory, print "
+                                       "the derived numbers and an estimate of the cost, and "
+                                       "exit; nothing is written. The estimate comes from a "
+                                       "timed calibration run of about 2 s wall time from "
+                                       "t = 0, its rates extrapolated to the whole run (expect "
+                                       "it within a factor of about 2).")
+    ] = False,
+    log_every: Annotated[
+        float,
+        typer.Option("--log-every", help="Without a terminal (a batch job's log), print a "
+                                         "progress line every this many seconds.", min=0.1),
+    ] = 10.0,
     quiet: Annotated[
-        bool, typer.Option("--quiet", "-q", help="No progress bar or summary.")
+        bool, typer.Option("--quiet", "-q", help="No progress or summary.")
     ] = False,
     debug: Annotated[
         bool, typer.Option("--debug", help="Show tracebacks of engine errors.")
@@ -79,134 +118,263 @@ def run(
     """Run one simulation: warm-up, then measurement; write the results into --out.
 
     SIGINT (Ctrl-C) and SIGTERM (a cluster's walltime kill) stop the run between chunks of
-    events: a checkpoint and the partial results (marked partial) are written into --out, and
-    `vibrobox run --resume DIR` continues it, bit-identically to a run that never stopped.
+    events: a checkpoint and the partial results (marked partial) are written into the work
+    directory (--out, or OUT.partial-<date>-<time> beside it when --force replaces old
+    results, which stay untouched), and `vibrobox run --resume DIR` continues the run,
+    bit-identically to a run that never stopped. Exit codes: 0 done, 1 engine error or results
+    written to a fallback directory, 2 invalid config, command line or output directory, 130
+    interrupted.
     """
-    from vibrobox.io.writers import check_output_dir
+    from vibrobox.io.writers import OutputNotWritableError, check_output_location
     from vibrobox.simulation import Simulation
 
     if resume is not None:
-        if config is not None or set_ or out is not None:
-            raise fail("--resume DIR continues the run in DIR: give no config, --set or --out",
-                        EXIT_USAGE)
-        out = resume
-        state = resume / CHECKPOINT_NAME
+        if config is not None or set_ or out is not None or dry_run:
+            raise fail("--resume DIR continues the run in DIR: give no config, --set, --out "
+                       "or --dry-run", EXIT_USAGE)
+        work = resume
+        state = work / CHECKPOINT_NAME
         if not state.is_file():
             raise fail(f"nothing to resume in '{resume}': no {CHECKPOINT_NAME} there",
-                        EXIT_USAGE)
+                       EXIT_USAGE)
+        dest, replace = _destination(work)
         try:
             sim = Simulation.from_checkpoint(state)
         except EngineError as exc:
             raise fail(f"cannot resume from '{state}': {exc}", EXIT_USAGE) from None
+        try:
+            check_output_location(work, force=True)
+        except OSError as exc:
+            raise fail(str(exc), EXIT_USAGE) from None
     else:
-        if out is None:
-            raise fail("--out DIR is required (or --resume DIR)", EXIT_USAGE)
         try:
             cfg = Config.from_toml(config) if config is not None else Config.default()
             if set_:
                 cfg = cfg.with_overrides(overrides(set_))
         except ConfigError as exc:
             raise fail(str(exc), EXIT_USAGE) from None
-        try:
-            check_output_dir(out, force=force)
-        except (OutputExistsError, NotADirectoryError) as exc:
-            raise fail(str(exc), EXIT_USAGE) from None
+        if out is None and not dry_run:
+            raise fail("--out DIR is required (or --resume DIR, or --dry-run)", EXIT_USAGE)
+        if out is not None:
+            try:
+                check_output_location(out, force=force, keep=not dry_run)
+            except (OutputExistsError, NotADirectoryError, OutputNotWritableError) as exc:
+                raise fail(str(exc), EXIT_USAGE) from None
+            except OSError as exc:
+                raise fail(f"cannot write the results to '{out}': {exc}", EXIT_USAGE) from None
+        if dry_run:
+            _dry_run(cfg, out, debug=debug)
+            return
+        assert out is not None
         try:
             sim = Simulation(cfg)
         except ConfigError as exc:
             raise fail(str(exc), EXIT_USAGE) from None
         except ImportError as exc:
             raise fail(str(exc), EXIT_ENGINE) from None
+        dest, replace = out, force
+        if out.is_dir() and any(out.iterdir()):
+            # --force over old results: they stay until the new ones are complete.
+            work = _partial_dir(out)
+        else:
+            work = out
+        if checkpoint_every is not None:
+            _open_work_dir(work, sim.config, dest)
 
-    # From here the output directory belongs to this run: checkpoints go into it, and the
-    # results replace what an interrupted attempt left there.
-    own_dir = resume is not None or checkpoint_every is not None
-    checkpoint = out / CHECKPOINT_NAME
-    if checkpoint_every is not None and resume is None:
-        # With --force an old directory's files stay until the new results replace it whole.
-        make_dirs(out)
-        write_text(out / "config.toml", sim.config.to_toml())
-
-    previous = signal.getsignal(signal.SIGTERM)
-    signal.signal(signal.SIGTERM, _terminate)
+    checkpoint = work / CHECKPOINT_NAME
     try:
-        result = _run_with_progress(sim, quiet,
-                                    checkpoint if checkpoint_every is not None else None,
-                                    checkpoint_every, check_every)
+        with _warnings_to_stderr():
+            result = _run(sim, quiet, checkpoint, checkpoint_every, check_every, log_every)
     except EngineError as exc:
         if debug:
             ERR.print(traceback.format_exc(), markup=False)
         raise fail(f"engine error: {exc}", EXIT_ENGINE) from None
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
-    try:
-        path = result.write(out, force=force or own_dir or result.partial)
-        if result.partial:
-            sim.save_checkpoint(checkpoint)
-    except (OutputExistsError, NotADirectoryError) as exc:
-        raise fail(str(exc), EXIT_USAGE) from None
-    except OSError as exc:
-        raise fail(f"cannot write results to '{out}': {exc}", EXIT_ENGINE) from None
-
-    if not quiet:
-        OUT.print(_summary_table(result.summary))
-        OUT.print(f"results written to {path}")
     if result.partial:
-        ERR.print(f"[yellow]interrupted at t = {sim.time:.4g} s of {sim.end_time:.4g} s; "
-                   f"partial results and a checkpoint written to {path}; continue with: "
-                   f"vibrobox run --resume {path}[/yellow]", soft_wrap=True)
+        # Partial results and the checkpoint stay together in the work directory; with
+        # --force over old results, those are untouched.
+        if work != dest and not (work / RESUME_NAME).exists():
+            _open_work_dir(work, sim.config, dest)
+        carry = [f for f in (checkpoint, work / RESUME_NAME) if f.is_file()]
+        where, error = _write(result, work, carry=carry)
+        if not quiet:
+            OUT.print(_summary_table(result.summary))
+        kept = f"; the previous results in {dest} are untouched" if work != dest else ""
+        ERR.print(f"[yellow]interrupted{_by(result)} at t = {sim.time:.4g} s of "
+                  f"{sim.end_time:.4g} s; partial results and a checkpoint written to "
+                  f"{escape(str(where))}{escape(kept)}; continue with: vibrobox run --resume "
+                  f"{escape(str(where))}[/yellow]", soft_wrap=True)
+        if error is not None:
+            _fallback_message(work, where, error)
+            raise typer.Exit(EXIT_ENGINE)
         raise typer.Exit(EXIT_INTERRUPTED)
 
+    where, error = _write(result, dest, force=replace or (work == dest and _only_ours(dest)))
+    if error is None:
+        if work != dest:
+            shutil.rmtree(work, ignore_errors=True)
+        elif checkpoint.exists():
+            checkpoint.unlink()
+    if not quiet:
+        OUT.print(_summary_table(result.summary))
+        OUT.print(f"results written to {where}")
+    if error is not None:
+        _fallback_message(dest, where, error)
+        raise typer.Exit(EXIT_ENGINE)
 
-#: The checkpoint's file name inside a run directory.
-CHECKPOINT_NAME = "checkpoint.vbx"
+
+def _destination(work: Path) -> tuple[Path, bool]:
+    """Where the results of the run in ``work`` belong, and whether they replace what is
+    there: ``resume.json`` says so for a work directory beside its OUT, otherwise ``work``."""
+    marker = work / RESUME_NAME
+    if not marker.is_file():
+        return work, True
+    try:
+        data = json.loads(marker.read_text(encoding="utf-8"))
+        return Path(data["out"]), bool(data.get("replace", True))
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise fail(f"cannot resume from '{work}': damaged {RESUME_NAME}: {exc}",
+                   EXIT_USAGE) from None
 
 
-def _terminate(signum: int, frame: Any) -> None:
-    """SIGTERM: stop like Ctrl-C, between chunks of events (the run then saves its state)."""
-    raise KeyboardInterrupt
+def _only_ours(directory: Path) -> bool:
+    """Whether ``directory`` holds nothing but what a run writes (its own checkpoint, config,
+    results), so that its results may replace it."""
+    from vibrobox.io.writers import OUTPUT_FILES
+
+    ours = {CHECKPOINT_NAME, RESUME_NAME, "snapshots", "snapshots.pvd", *OUTPUT_FILES}
+    try:
+        return all(entry.name in ours for entry in directory.iterdir())
+    except OSError:
+        return not directory.exists()
 
 
-def _run_with_progress(sim: Any, quiet: bool, checkpoint: Path | None = None,
-                       checkpoint_every: float | None = None,
-                       check_every: int | None = None) -> Any:
-    saver = _Checkpointer(sim, checkpoint, checkpoint_every)
+def _partial_dir(out: Path) -> Path:
+    """A new name beside ``out`` for the work of a run that will replace it."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    candidate = out.with_name(f"{out.name}.partial-{stamp}")
+    k = 2
+    while candidate.exists() or candidate.is_symlink():
+        candidate = out.with_name(f"{out.name}.partial-{stamp}-{k}")
+        k += 1
+    return candidate
+
+
+def _open_work_dir(work: Path, cfg: Config, dest: Path) -> None:
+    """Create the work directory with the config (and, beside OUT, where the results go)."""
+    make_dirs(work)
+    write_text(work / "config.toml", cfg.to_toml())
+    if work != dest:
+        write_text(work / RESUME_NAME, json.dumps(
+            {"out": str(dest.absolute()), "replace": True}, indent=2) + "\n")
+
+
+def _write(result: Any, where: Path, *, force: bool = True,
+           carry: list[Path] | None = None) -> tuple[Path, OSError | None]:
+    from vibrobox.io.writers import write_result_or_fallback
+
+    try:
+        return write_result_or_fallback(result, where, force=force, carry=carry or [])
+    except OSError as exc:
+        raise fail(f"cannot write the results to '{where}', nor to any fallback directory: "
+                   f"{exc}", EXIT_ENGINE) from None
+
+
+def _fallback_message(wanted: Path, where: Path, error: OSError) -> None:
+    ERR.print(f"[bold red]error:[/bold red] cannot write the results to "
+              f"{escape(str(wanted))}: {escape(str(error))}; they were written to "
+              f"{escape(str(where))} instead", soft_wrap=True)
+
+
+def _by(result: Any) -> str:
+    return f" by {result.stopped_by}" if result.stopped_by else ""
+
+
+@contextlib.contextmanager
+def _warnings_to_stderr():
+    """Warnings of the run (a checkpoint that could not be written) as plain stderr lines."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        previous = warnings.showwarning
+
+        def show(message: Any, category: Any, filename: str, lineno: int, file: Any = None,
+                 line: str | None = None) -> None:
+            ERR.print(f"[yellow]warning: {escape(str(message))}[/yellow]", soft_wrap=True)
+
+        warnings.showwarning = show
+        try:
+            yield
+        finally:
+            warnings.showwarning = previous
+
+
+def _run(sim: Any, quiet: bool, checkpoint: Path, checkpoint_every: float | None,
+         check_every: int | None, log_every: float) -> Any:
+    kw = {"check_every": check_every, "checkpoint": checkpoint,
+          "checkpoint_every": checkpoint_every}
     if quiet:
-        return sim.run(progress=saver, check_every=check_every)
-    warmup_end = sim.warmup_end
-    columns = (
-        TextColumn("{task.description:<10}"),
-        BarColumn(),
-        SimTimeColumn(),
-        RateColumn(),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, console=ERR, transient=False) as bar:
-        task = bar.add_task("warm-up", total=sim.end_time, events_per_second=0.0)
-
-        def report(t: float, end: float, rate: float) -> None:
-            saver(t, end, rate)
-            bar.update(task, completed=t, events_per_second=rate,
-                       description="warm-up" if t < warmup_end else "measuring")
-
-        return sim.run(progress=report, check_every=check_every)
+        return sim.run(**kw)
+    with RunProgress(sim.time, sim.end_time, sim.warmup_end, every=log_every) as progress:
+        return sim.run(progress=progress, **kw)
 
 
-class _Checkpointer:
-    """A progress callback that writes a checkpoint every ``every`` seconds of wall time."""
+def _dry_run(cfg: Config, out: Path | None, *, debug: bool) -> None:
+    """Print the derived numbers and the estimated cost; write nothing."""
+    from vibrobox.cost import CALIBRATION_SECONDS, estimate_cost
 
-    def __init__(self, sim: Any, path: Path | None, every: float | None) -> None:
-        self.sim, self.path, self.every = sim, path, every
-        self.last = time.monotonic()
-
-    def __call__(self, t: float, end: float, rate: float) -> None:
-        if self.path is None or self.every is None:
-            return
-        now = time.monotonic()
-        if now - self.last >= self.every:
-            self.sim.save_checkpoint(self.path)
-            self.last = now
+    r = cfg.resolved
+    table = Table(title="resolved", show_header=False)
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    rows: list[tuple[str, str]] = [
+        ("particles N", f"{r.particles}"),
+        ("layers n = N d / L", f"{r.layers:.4g}"),
+        ("rest height h0 [m]", f"{r.rest_height:.4g}"),
+        ("lid / box height h [m]", f"{r.height:.4g}"),
+        ("area fraction", f"{r.area_fraction:.4g}"),
+        ("piston", f"amplitude {r.amplitude:.4g} m, period {r.period:.4g} s"
+         if r.has_piston and r.period is not None else "none"),
+        ("warm-up [s]", f"{r.warmup_seconds:.6g}"),
+        ("measurement [s]", f"{r.measure_seconds:.6g}"),
+        ("end time [s]", f"{r.end_time:.6g}"),
+        ("sample interval [s]", f"{r.sample_interval:.6g}"),
+        ("samples", f"{int(r.end_time / r.sample_interval) + 1}"),
+        ("blocks", f"{cfg.run.blocks}"),
+        ("phase bins", f"{r.phase_bins}"),
+        ("snapshots", f"{len(r.snapshot_times)}"),
+    ]
+    for name, value in rows:
+        table.add_row(escape(name), value)
+    OUT.print(table)
+    try:
+        cost = estimate_cost(cfg, budget=CALIBRATION_SECONDS)
+    except ConfigError as exc:
+        raise fail(str(exc), EXIT_USAGE) from None
+    except EngineError as exc:
+        if debug:
+            ERR.print(traceback.format_exc(), markup=False)
+        raise fail(f"engine error during the calibration: {exc}", EXIT_ENGINE) from None
+    except ImportError as exc:
+        raise fail(str(exc), EXIT_ENGINE) from None
+    estimate = Table(title="estimated cost", show_header=False)
+    estimate.add_column("quantity")
+    estimate.add_column("value", justify="right")
+    how = ("measured: the calibration ran the whole run" if cost.exact else
+           f"extrapolated from a calibration of {cost.calibration_wall_seconds:.2g} s wall "
+           f"time covering t = 0 to {cost.calibration_simulated_seconds:.4g} s (rates from "
+           f"t = {cost.rate_from:.4g} s on); expect within a factor of about 2")
+    for name, value in (
+        ("events", f"{cost.events:.3g}"),
+        ("collisions", f"{cost.collisions:.3g}"),
+        ("wall time", duration(cost.wall_seconds) if cost.wall_seconds < 1e12 else "unbounded"),
+        ("engine set-up [s]", f"{cost.setup_seconds:.3g}"),
+        ("engine memory [MB]", f"{cost.memory_bytes / 1e6:.3g}"),
+    ):
+        estimate.add_row(escape(name), value)
+    OUT.print(estimate)
+    OUT.print(escape(how), soft_wrap=True)
+    OUT.print(f"output directory {out}: can be written" if out is not None
+              else "no --out given: output directory not checked", soft_wrap=True)
 
 
 def _summary_table(summary: dict[str, Any]) -> Table:
