@@ -42,6 +42,7 @@ from vibrobox.cli.progress import RunProgress, duration
 from vibrobox.config import Config
 from vibrobox.errors import ConfigError, EngineError, OutputExistsError
 from vibrobox.io.atomic import make_dirs, write_text
+from vibrobox.observables import SUMMARY, count_names, mean_names, value_names
 
 __all__ = ["CHECKPOINT_NAME", "RESUME_NAME", "run"]
 
@@ -200,10 +201,20 @@ def run(
         if not quiet:
             OUT.print(_summary_table(result.summary))
         kept = f"; the previous results in {dest} are untouched" if work != dest else ""
-        ERR.print(f"[yellow]interrupted{_by(result)} at t = {sim.time:.4g} s of "
-                  f"{sim.end_time:.4g} s; partial results and a checkpoint written to "
-                  f"{escape(str(where))}{escape(kept)}; continue with: vibrobox run --resume "
-                  f"{escape(str(where))}[/yellow]", soft_wrap=True)
+        if not (where / CHECKPOINT_NAME).is_file():
+            # The work directory refused the checkpoint: put one beside the partial results.
+            with contextlib.suppress(OSError):
+                sim.save_checkpoint(where / CHECKPOINT_NAME)
+        if (where / CHECKPOINT_NAME).is_file():
+            ERR.print(f"[yellow]interrupted{_by(result)} at t = {sim.time:.4g} s of "
+                      f"{sim.end_time:.4g} s; partial results and a checkpoint written to "
+                      f"{escape(str(where))}{escape(kept)}; continue with: vibrobox run "
+                      f"--resume {escape(str(where))}[/yellow]", soft_wrap=True)
+        else:
+            ERR.print(f"[yellow]interrupted{_by(result)} at t = {sim.time:.4g} s of "
+                      f"{sim.end_time:.4g} s; partial results written to "
+                      f"{escape(str(where))}{escape(kept)}; the checkpoint could not be "
+                      f"written, so this run cannot be resumed[/yellow]", soft_wrap=True)
         if error is not None:
             _fallback_message(work, where, error)
             raise typer.Exit(EXIT_ENGINE)
@@ -382,20 +393,16 @@ def _summary_table(summary: dict[str, Any]) -> Table:
     table.add_column("observable")
     table.add_column("mean", justify="right")
     table.add_column("std. error", justify="right")
-    for key, unit in (
-        ("lid_pressure", "N/m"), ("lid_collision_rate", "1/s"), ("lid_impulse", "kg m/s"),
-        ("piston_pressure", "N/m"), ("piston_collision_rate", "1/s"),
-        ("piston_impulse", "kg m/s"), ("temperature", "J"), ("rotational_temperature", "J"),
-        ("power_injected", "W"), ("power_dissipated", "W"), ("virial_pressure", "N/m"),
-    ):
+    for key in mean_names():
         if key in summary:
             err = summary.get(f"{key}_err")
-            table.add_row(escape(f"{key} [{unit}]"), f"{summary[key]:.5g}",
+            table.add_row(escape(f"{key} [{SUMMARY[key].unit}]"), f"{summary[key]:.5g}",
                           f"{err:.2g}" if isinstance(err, (int, float)) else "")
-    for key in ("particles", "collisions", "pair_collisions", "tc_elastic_collisions", "events",
-                "simulated_seconds", "measured_seconds", "wall_seconds",
-                "collisions_per_second"):
+    for key in count_names() + value_names():
         if key in summary:
             value = summary[key]
-            table.add_row(key, f"{value:.5g}" if isinstance(value, float) else str(value), "")
+            unit = SUMMARY[key].unit
+            label = f"{key} [{unit}]" if unit else key
+            table.add_row(escape(label), f"{value:.5g}" if isinstance(value, float)
+                          else str(value), "")
     return table

@@ -34,6 +34,7 @@ from typing import Any
 
 from vibrobox.io.atomic import make_dirs, write_text, write_with
 from vibrobox.io.writers import json_text
+from vibrobox.observables import count_names
 from vibrobox.reproduction import (
     convergence,
     fig1,
@@ -261,8 +262,8 @@ def _write_cost_tables(out: Path) -> None:
         return
     every = pd.concat(frames, ignore_index=True)
     every = every[every["status"] == "done"]
-    counts = ["events", "collisions", "pair_collisions", "lid_collisions", "piston_collisions",
-              "tc_elastic_collisions", "cell_crossings", "stale_events"]
+    # The engine's event counts (the number of disks is not a cost).
+    counts = [c for c in count_names() if c != "particles"]
     by_sweep = every.groupby("sweep").agg(points=("point_id", "size"),
                                           cpu_seconds=("cpu_seconds", "sum"),
                                           simulated_seconds=("simulated_seconds", "sum"),

@@ -11,6 +11,7 @@ from typing import Any
 
 from vibrobox.config import Config
 from vibrobox.io.atomic import make_dirs, write_with
+from vibrobox.observables import SUMMARY, count_names, mean_names
 from vibrobox.sweep.spec import SweepPoint
 from vibrobox.sweep.store import POINT_FILE, point_status, read_json
 
@@ -44,23 +45,13 @@ PARAMETER_COLUMNS: tuple[str, ...] = (
     "rest_height", "area_fraction", "piston_speed", "piston_acceleration", "gamma",
 )
 
-#: Summary columns of ``results.parquet``, in order (the engine's summary, see docs/config.md).
-#: Keys the engine adds later are appended after these, sorted.
+#: Summary columns of ``results.parquet``, in order: each time average and its error, then the
+#: counts and the other values, as :mod:`vibrobox.observables` lists them (the engine's table
+#: and the summary values the facade adds). Keys the summary holds beyond these are appended
+#: after them, sorted.
 SUMMARY_COLUMNS: tuple[str, ...] = tuple(
-    name
-    for base in (
-        "lid_pressure", "lid_collision_rate", "lid_impulse",
-        "piston_pressure", "piston_collision_rate", "piston_impulse",
-        "pair_collision_rate", "temperature", "rotational_temperature",
-        "power_injected", "power_dissipated", "virial_pressure",
-    )
-    for name in (base, f"{base}_err")
-) + (
-    "particles", "collisions", "pair_collisions", "lid_collisions", "piston_collisions",
-    "tc_elastic_collisions", "cell_crossings", "stale_events", "events",
-    "simulated_seconds", "measured_seconds", "wall_seconds", "collisions_per_second",
-    "events_per_second", "partial", "vibrobox_version",
-)
+    name for base in mean_names() for name in (base, f"{base}_err")
+) + tuple(name for name in SUMMARY if name not in mean_names() and name != "seed")
 
 #: Bookkeeping columns, first in the table.
 POINT_COLUMNS: tuple[str, ...] = ("point_id", "status", "error")
@@ -155,9 +146,8 @@ _STRING_COLUMNS = {"point_id", "status", "error", "boundary.z", "piston.waveform
                    "collisions.law", "collisions.piston.law", "collisions.lid.law",
                    "vibrobox_version", "worker"}
 _INT_COLUMNS = {"seed", "system.particles", "run.samples_per_period", "run.blocks",
-                "run.watchdog_events", "output.snapshots", "output.profile_bins", "particles",
-                "collisions", "pair_collisions", "lid_collisions", "piston_collisions",
-                "tc_elastic_collisions", "cell_crossings", "stale_events", "events"}
+                "run.watchdog_events", "output.snapshots", "output.profile_bins",
+                *count_names()}
 
 
 def _typed(frame):
