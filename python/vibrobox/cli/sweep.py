@@ -25,6 +25,10 @@ from vibrobox.errors import ConfigError
 __all__ = ["sweep"]
 
 
+def _say(message: str) -> None:
+    ERR.print(Text(message, style="yellow"), soft_wrap=True)
+
+
 def sweep(
     sweep_file: Annotated[Path, typer.Argument(help="Sweep file (TOML): base config and grid.")],
     out: Annotated[
@@ -38,7 +42,8 @@ def sweep(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
 ) -> None:
     """Run a parameter sweep on dask.distributed: one directory per point under DIR/points,
-    then DIR/results.parquet and DIR/results.csv. A rerun skips the finished points."""
+    then DIR/results.parquet and DIR/results.csv. A rerun skips the finished points and runs
+    the failed, damaged and missing ones."""
     from vibrobox import sweep as sw
 
     try:
@@ -62,13 +67,15 @@ def sweep(
     try:
         with sweep_progress(quiet, spec.name) as progress:
             report, _ = sw.run_sweep(spec, out, scheduler=scheduler, workers=workers,
-                                     progress=progress)
+                                     progress=progress, log=_say)
     except OSError as exc:
         raise fail(f"sweep failed: {exc}", EXIT_ENGINE) from None
     if not quiet:
+        damaged = f", {report.damaged} damaged and run again" if report.damaged else ""
         OUT.print(f"{report.total} points: {report.skipped} already done, {report.done} run, "
-                   f"{report.failed} failed; wall {report.wall_seconds:.1f} s, "
-                   f"CPU {report.cpu_seconds:.1f} s; results in {out / sw.RESULTS_PARQUET}")
+                  f"{report.failed} failed{damaged}; wall {report.wall_seconds:.1f} s, "
+                  f"CPU {report.cpu_seconds:.1f} s; results in {out / sw.RESULTS_PARQUET}",
+                  soft_wrap=True)
     for pid, message in report.errors.items():
         ERR.print(Text(f"failed {pid}: ", style="red") + Text(message), soft_wrap=True)
     if report.interrupted:

@@ -19,8 +19,9 @@ How it works:
   temporary name in ``points/``, renamed into place when complete), so the workers need no
   shared file system and a directory named by an id is always whole. A point that raises (or
   whose worker dies) gets a directory with its config, its statepoint and ``point.json``
-  holding the error; the sweep goes on. A rerun skips finished points and runs the failed and
-  missing ones again.
+  holding the error; the sweep goes on. Every point directory ends with a ``manifest.json``
+  (sizes and sha256 of its files, written last); a rerun skips the points whose files verify
+  and runs the failed, damaged and missing ones again.
 - :mod:`~vibrobox.sweep.table`: :func:`collect` turns the point directories into one table (one
   row per point: parameters, every summary value with its error, timings), written as
   ``results.parquet`` and ``results.csv``; :func:`load_sweep` reads it back.
@@ -29,6 +30,7 @@ How it works:
 from vibrobox.sweep.identity import point_id, statepoint
 from vibrobox.sweep.run import (
     MAX_ATTEMPTS,
+    LogHook,
     ProgressHook,
     SweepProgress,
     SweepReport,
@@ -38,7 +40,17 @@ from vibrobox.sweep.run import (
     run_sweep,
 )
 from vibrobox.sweep.spec import SWEEP_VERSION, SweepPoint, SweepSpec
-from vibrobox.sweep.store import POINT_FILE, POINTS, STATEPOINT_FILE, SWEEP_FILE, point_status
+from vibrobox.sweep.store import (
+    MANIFEST_FILE,
+    POINT_FILE,
+    POINTS,
+    STATEPOINT_FILE,
+    SWEEP_FILE,
+    PointState,
+    point_state,
+    point_status,
+    verify_point,
+)
 from vibrobox.sweep.table import (
     PARAMETER_COLUMNS,
     RESULTS_CSV,
@@ -51,6 +63,7 @@ from vibrobox.sweep.table import (
 )
 
 __all__ = [
+    "MANIFEST_FILE",
     "MAX_ATTEMPTS",
     "PARAMETER_COLUMNS",
     "POINTS",
@@ -61,6 +74,8 @@ __all__ = [
     "SUMMARY_COLUMNS",
     "SWEEP_FILE",
     "SWEEP_VERSION",
+    "LogHook",
+    "PointState",
     "ProgressHook",
     "SweepPoint",
     "SweepProgress",
@@ -72,9 +87,11 @@ __all__ = [
     "open_client",
     "parameters",
     "point_id",
+    "point_state",
     "point_status",
     "run_points",
     "run_sweep",
     "statepoint",
+    "verify_point",
     "write_table",
 ]

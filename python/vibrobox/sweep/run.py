@@ -6,12 +6,14 @@ only compute: each task builds the config, runs it, and sends the :class:`~vibro
 back (or the error, as data); the client writes the point directories
 (:mod:`vibrobox.sweep.store`), so the workers need no shared file system. A point that raises
 (or whose worker dies) is tried once more, then recorded as failed; the sweep goes on. A rerun
-skips finished points and runs the failed and missing ones again."""
+skips finished points (those whose files verify, :mod:`vibrobox.sweep.store`) and runs the
+failed, damaged and missing ones again."""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import logging
 import os
 import socket
 import time
@@ -24,11 +26,13 @@ from typing import Any
 from vibrobox.config import Config
 from vibrobox.io.atomic import write_text
 from vibrobox.sweep.spec import SweepPoint, SweepSpec
-from vibrobox.sweep.store import POINTS, SWEEP_FILE, point_status, write_point
+from vibrobox.sweep.store import POINTS, SWEEP_FILE, PointState, point_state, write_point
 from vibrobox.sweep.table import collect, write_table
 
-__all__ = ["MAX_ATTEMPTS", "ProgressHook", "SweepProgress", "SweepReport", "estimated_cost",
-           "open_client", "run_points", "run_sweep"]
+__all__ = ["MAX_ATTEMPTS", "LogHook", "ProgressHook", "SweepProgress", "SweepReport",
+           "estimated_cost", "open_client", "run_points", "run_sweep"]
+
+_log = logging.getLogger("vibrobox.sweep")
 
 
 def _run_point(config: dict[str, Any]) -> dict[str, Any]:
@@ -71,6 +75,7 @@ class SweepProgress:
     done: int = 0
     failed: int = 0
     running: int = 0
+    damaged: int = 0
     cost_total: float = 0.0
     cost_done: float = 0.0
     started: float = field(default_factory=time.perf_counter)
@@ -102,23 +107,37 @@ class SweepReport:
         skipped: points already finished before this call (not run again).
         done: points run to completion by this call.
         failed: points that failed in this call (their errors are in ``errors``).
+        damaged: points found damaged (files that do not verify) and so run again; their ids
+            and what was wrong are in ``damaged_points``.
         wall_seconds: wall time of the call.
         cpu_seconds: CPU time of the tasks run by this call, summed over workers.
         errors: point id -> error message, for the points that failed in this call.
         interrupted: True when Ctrl-C stopped the call.
+        states: point id -> :class:`~vibrobox.sweep.store.PointState` at the end of the call,
+            for the points it checked or wrote.
     """
 
     total: int
     skipped: int = 0
     done: int = 0
     failed: int = 0
+    damaged: int = 0
     wall_seconds: float = 0.0
     cpu_seconds: float = 0.0
     errors: dict[str, str] = field(default_factory=dict)
+    damaged_points: dict[str, str] = field(default_factory=dict)
     interrupted: bool = False
+    states: dict[str, PointState] = field(default_factory=dict, repr=False)
+
+    @property
+    def finished(self) -> int:
+        """Points done: skipped (done before) and done by this call."""
+        return self.skipped + self.done
 
 
 ProgressHook = Callable[[SweepProgress], None]
+#: Receives one line for each thing the user should know (a damaged point run again, ...).
+LogHook = Callable[[str], None]
 
 
 @contextlib.contextmanager
@@ -162,8 +181,11 @@ def _failure_payload(exc: BaseException) -> dict[str, Any]:
 
 def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *, client: Any = None,
                scheduler: str | None = None, workers: int | None = None,
-               progress: ProgressHook | None = None, poll_seconds: float = 0.5) -> SweepReport:
-    """Run the points that are not finished under ``points_dir``; skip the finished ones.
+               progress: ProgressHook | None = None, poll_seconds: float = 0.5,
+               log: LogHook | None = None) -> SweepReport:
+    """Run the points that are not finished under ``points_dir``; skip the finished ones (those
+    whose files verify against their manifest). A damaged point is run again, and ``log`` (or,
+    without it, the ``vibrobox.sweep`` logger) is told which and why.
 
     Args:
         points: the points (ids must be distinct).
@@ -172,22 +194,31 @@ def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *, client: 
             :func:`open_client` (``scheduler``, ``workers``) and closed at the end.
         progress: called with a :class:`SweepProgress` whenever something changes, and every
             ``poll_seconds`` while points run.
+        log: called with one line for each damaged point found.
 
     Returns:
         a :class:`SweepReport`. Failed points do not raise; Ctrl-C cancels the pending tasks and
         returns with ``interrupted = True``.
     """
+    say = log or _log.warning
     points_dir = Path(points_dir)
     points_dir.mkdir(parents=True, exist_ok=True)
     state = SweepProgress(total=len(points))
     report = SweepReport(total=len(points))
     todo = []
     for point in points:
-        if point_status(points_dir, point.id) == "done":
+        found = point_state(points_dir, point.id)
+        report.states[point.id] = found
+        if found.status == "done":
             state.skipped += 1
-        else:
-            todo.append(point)
+            continue
+        if found.status == "damaged":
+            report.damaged += 1
+            report.damaged_points[point.id] = found.reason
+            say(f"point {point.id} is damaged ({found.reason}); running it again")
+        todo.append(point)
     report.skipped = state.skipped
+    state.damaged = report.damaged
     state.cost_total = sum(estimated_cost(p.config) for p in todo)
     if progress:
         progress(state)
@@ -252,6 +283,7 @@ def _execute(todo: Sequence[SweepPoint], points_dir: Path, client: Any, state: S
                     continue
                 payload = {**payload, "attempts": attempts[point.id]}
                 status = write_point(points_dir, point, payload)
+                report.states[point.id] = point_state(points_dir, point.id)
                 if payload.get("cpu_seconds"):
                     report.cpu_seconds += float(payload["cpu_seconds"])
                 state.cost_done += estimated_cost(point.config)
@@ -285,7 +317,8 @@ def _running(client: Any, keys: set[str]) -> int:
 
 def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client: Any = None,
               scheduler: str | None = None, workers: int | None = None,
-              progress: ProgressHook | None = None) -> tuple[SweepReport, Any]:
+              progress: ProgressHook | None = None,
+              log: LogHook | None = None) -> tuple[SweepReport, Any]:
     """Run a whole sweep into ``out_dir``: ``sweep.toml`` (the sweep, base inlined),
     ``points/<id>/`` per point, ``results.parquet`` and ``results.csv``.
 
@@ -295,10 +328,11 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client: Any = None,
     out = Path(out_dir)
     points = spec.points()
     write_text(out / SWEEP_FILE, spec.to_toml())
+    report = SweepReport(total=len(points))
     try:
         report = run_points(points, out / POINTS, client=client, scheduler=scheduler,
-                            workers=workers, progress=progress)
+                            workers=workers, progress=progress, log=log)
     finally:
-        table = collect(points, out / POINTS)
+        table = collect(points, out / POINTS, report.states)
         write_table(table, out)
     return report, table

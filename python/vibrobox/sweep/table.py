@@ -5,7 +5,7 @@ with its error, timings) with fixed column types, written as ``results.parquet``
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +13,7 @@ from vibrobox.config import Config
 from vibrobox.io.atomic import make_dirs, write_with
 from vibrobox.observables import SUMMARY, count_names, mean_names
 from vibrobox.sweep.spec import SweepPoint
-from vibrobox.sweep.store import POINT_FILE, point_status, read_json
+from vibrobox.sweep.store import POINTS, PointState, point_state, read_json
 
 __all__ = ["PARAMETER_COLUMNS", "POINT_COLUMNS", "RESULTS_CSV", "RESULTS_PARQUET",
            "SUMMARY_COLUMNS", "TIMING_COLUMNS", "collect", "load_sweep", "parameters",
@@ -102,9 +102,16 @@ def parameters(cfg: Config) -> dict[str, Any]:
     return {name: row[name] for name in PARAMETER_COLUMNS}
 
 
-def collect(points: Iterable[SweepPoint], points_dir: str | Path):
+def collect(points: Iterable[SweepPoint], points_dir: str | Path,
+            states: Mapping[str, PointState] | None = None):
     """One row per point (in order) from the point directories: bookkeeping, parameters, summary
-    values with their errors, timings. Points not yet run have status ``"missing"``.
+    values with their errors, timings. Points not yet run have status ``"missing"``; a point
+    whose files do not verify has status ``"damaged"`` (what is wrong in ``error``) and no
+    values.
+
+    Args:
+        states: the points' states when the caller has just verified them (by id); the others
+            are verified here.
 
     Returns:
         a pandas DataFrame with the columns described in ``docs/sweeps.md``.
@@ -116,13 +123,17 @@ def collect(points: Iterable[SweepPoint], points_dir: str | Path):
     extra: set[str] = set()
     for point in points:
         d = points_dir / point.id
-        info = read_json(d / POINT_FILE) or {}
-        status = point_status(points_dir, point.id)
+        state = (states or {}).get(point.id) or point_state(points_dir, point.id)
+        status = state.status
+        info = state.info or {}
         err = info.get("error") if status == "failed" else None
-        row: dict[str, Any] = {
-            "point_id": point.id, "status": status,
-            "error": f"{err.get('type')}: {err.get('message')}" if isinstance(err, dict) else "",
-        }
+        if isinstance(err, dict):
+            error = f"{err.get('type')}: {err.get('message')}"
+        elif status == "damaged":
+            error = f"damaged: {state.reason}"
+        else:
+            error = ""
+        row: dict[str, Any] = {"point_id": point.id, "status": status, "error": error}
         row.update(parameters(point.config))
         summary = read_json(d / "summary.json") if status == "done" else None
         summary = summary if isinstance(summary, dict) else {}
@@ -132,9 +143,8 @@ def collect(points: Iterable[SweepPoint], points_dir: str | Path):
             if key not in SUMMARY_COLUMNS and key not in row and key != "seed":
                 extra.add(key)
                 row[key] = value
-        row["cpu_seconds"] = info.get("cpu_seconds") if status != "missing" else None
-        row["task_seconds"] = info.get("task_seconds") if status != "missing" else None
-        row["worker"] = info.get("worker") if status != "missing" else None
+        for key in TIMING_COLUMNS:
+            row[key] = info.get(key)
         rows.append(row)
     columns = (list(POINT_COLUMNS) + list(PARAMETER_COLUMNS) + list(SUMMARY_COLUMNS)
                + sorted(extra) + list(TIMING_COLUMNS))
@@ -174,9 +184,14 @@ def write_table(frame, out_dir: str | Path, stem: str = "results") -> None:
     write_with(out / f"{stem}.csv", lambda p: frame.to_csv(p, index=False))
 
 
-def load_sweep(out_dir: str | Path):
+def load_sweep(out_dir: str | Path, *, verify: bool = True):
     """The results table of the sweep in ``out_dir`` (``results.parquet``) as a pandas
     DataFrame, one row per point.
+
+    Args:
+        verify: check again that every point the table lists as done or failed still verifies
+            against its manifest (this reads every file of the sweep); a point that does not is
+            reported with status ``"damaged"``, what is wrong in ``error``, and no values.
 
     Raises:
         FileNotFoundError: ``out_dir`` holds no results table.
@@ -186,4 +201,20 @@ def load_sweep(out_dir: str | Path):
     path = Path(out_dir) / RESULTS_PARQUET
     if not path.is_file():
         raise FileNotFoundError(f"no sweep results in '{out_dir}' (expected {path})")
-    return pd.read_parquet(path)
+    frame = pd.read_parquet(path)
+    if not verify or not {"point_id", "status", "error"} <= set(frame.columns):
+        return frame
+    points_dir = Path(out_dir) / POINTS
+    values = [c for c in frame.columns if c not in POINT_COLUMNS and c not in PARAMETER_COLUMNS]
+    for i in range(len(frame)):
+        status = frame.at[i, "status"]
+        if status not in ("done", "failed"):
+            continue
+        state = point_state(points_dir, str(frame.at[i, "point_id"]))
+        if state.status == status:
+            continue
+        frame.at[i, "status"] = state.status
+        frame.at[i, "error"] = f"damaged: {state.reason}" if state.status == "damaged" else ""
+        for col in values:
+            frame.at[i, col] = math.nan if frame[col].dtype == "float64" else pd.NA
+    return frame
