@@ -33,6 +33,9 @@ piston.frequency = [15.0, 25.0]
 "collisions.restitution" = [0.95, 0.7]
 """
 
+#: How a point stopped by the engine's watchdog is recorded (StallError is an EngineError).
+STALL = ("EngineError", "StallError")
+
 # Columns that depend on the machine, not on the physics.
 TIMING = {"wall_seconds", "collisions_per_second", "events_per_second", "cpu_seconds",
           "task_seconds", "worker"}
@@ -200,13 +203,14 @@ def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path: Path) -> No
     report, table = sw.run_sweep(spec, out, workers=2)
     assert (report.done, report.failed) == (1, 1)
     bad = spec.points()[1].id
-    assert bad in report.errors and "EngineError" in report.errors[bad]
+    # The watchdog's error: EngineError, or its subclass StallError where the engine names it.
+    assert bad in report.errors and report.errors[bad].startswith(STALL)
     info = json.loads((out / "points" / bad / "point.json").read_text())
-    assert info["status"] == "failed" and info["error"]["type"] == "EngineError"
+    assert info["status"] == "failed" and info["error"]["type"] in STALL
     assert (out / "points" / bad / "signac_statepoint.json").is_file()
     assert not (out / "points" / bad / "summary.json").exists()
     assert list(table["status"]) == ["done", "failed"]
-    assert "EngineError" in table["error"].iloc[1] and pd.isna(table["lid_pressure"].iloc[1])
+    assert table["error"].iloc[1].startswith(STALL) and pd.isna(table["lid_pressure"].iloc[1])
     # A rerun skips the finished point and runs the failed one again.
     report2, _ = sw.run_sweep(spec, out, workers=1)
     assert (report2.skipped, report2.done, report2.failed) == (1, 0, 1)

@@ -49,7 +49,9 @@ def test_a_point_failing_twice_is_recorded_and_the_rest_go_on(tmp_path: Path) ->
     bad = spec.points()[1].id
     info = json.loads((tmp_path / "out" / "points" / bad / "point.json").read_text())
     assert info["status"] == "failed" and info["attempts"] == sw.MAX_ATTEMPTS == 2
-    assert info["error"]["type"] == "EngineError" and "stalled" in info["error"]["message"]
+    # EngineError, or its subclass StallError where the engine names the watchdog's error.
+    assert info["error"]["type"] in ("EngineError", "StallError")
+    assert "stalled" in info["error"]["message"]
     good = spec.points()[0].id
     good_info = json.loads((tmp_path / "out" / "points" / good / "point.json").read_text())
     assert good_info["attempts"] == 1
