@@ -1,5 +1,5 @@
-"""Shared pytest setup: the ``--runslow`` option, the fake engine fixture, and an import path
-that finds the package in ``python/`` when it has not been installed."""
+"""Shared pytest setup: the ``--runslow`` option and an import path that finds the package in
+``python/`` when it has not been installed."""
 
 from __future__ import annotations
 
@@ -28,19 +28,6 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if "slow" in item.keywords:
             item.add_marker(skip)
-
-
-@pytest.fixture
-def fake_engine(monkeypatch: pytest.MonkeyPatch):
-    """Make vibrobox.Simulation use the pure-Python stand-in engine of tests/fake_core.py."""
-    import fake_core
-
-    import vibrobox.simulation
-
-    module = fake_core.module()
-    monkeypatch.setattr(vibrobox.simulation, "_load_core", lambda: module)
-    yield module
-    module.Engine.raise_on_call = None
 
 
 @pytest.fixture

@@ -1,5 +1,5 @@
-"""The Simulation facade, the writers and the CLI, driven by the pure-Python stand-in engine
-(tests/fake_core.py), so they are tested whether or not the Rust engine is built."""
+"""The Simulation facade, the writers and the CLI, driven by the real engine on short runs (a
+bed of 100 disks for 0.3 s of simulated time takes a fraction of a second)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,11 @@ import pytest
 from typer.testing import CliRunner
 
 import vibrobox as vb
+from vibrobox import _core
 from vibrobox._compat import tomllib
 from vibrobox.cli import app, parse_set
 from vibrobox.io.writers import OUTPUT_FILES, check_output_dir
+from vibrobox.simulation import _engine_errors
 
 SMALL = {"system": {"layers": 1.0}, "run": {"warmup_periods": 2, "measure_periods": 4,
                                             "samples_per_period": 8, "blocks": 4},
@@ -56,7 +58,7 @@ def test_parse_set_refuses_malformed_items(item: str) -> None:
 # ----- the facade ---------------------------------------------------------------------------
 
 
-def test_run_returns_frames_and_a_full_summary(fake_engine) -> None:
+def test_run_returns_frames_and_a_full_summary() -> None:
     sim = vb.Simulation(small())
     assert sim.end_time == pytest.approx(0.3)
     result = sim.run()
@@ -68,7 +70,10 @@ def test_run_returns_frames_and_a_full_summary(fake_engine) -> None:
     assert s["partial"] is False and s["seed"] == 1 and s["vibrobox_version"] == vb.__version__
     assert isinstance(result.timeseries, pd.DataFrame)
     assert len(result.timeseries) == (2 + 4) * 8 + 1
-    assert result.timeseries["measuring"].sum() == 4 * 8 + 1
+    # The measurement window is [warm-up, end): the sample at the end time enters no average.
+    ts = result.timeseries
+    assert list(ts["measuring"]) == [0.1 <= t < 0.3 - 1e-12 for t in ts["time"]]
+    assert ts["measuring"].sum() == 4 * 8
     assert result.timeseries["measuring"].dtype == bool
     assert list(result.profiles.columns) == ["z", "density", "kinetic_energy"]
     assert len(result.profiles) == 50
@@ -82,37 +87,109 @@ def test_run_returns_frames_and_a_full_summary(fake_engine) -> None:
     sim.check()
 
 
-def test_progress_is_reported_between_chunks(fake_engine) -> None:
-    fake_engine.Engine.events_per_second = 1e9  # many chunks' worth of events
+def test_progress_is_reported_between_chunks() -> None:
     calls = []
-    vb.Simulation(small()).run(progress=lambda t, end, rate: calls.append((t, end, rate)))
-    assert calls and calls[-1][0] == pytest.approx(0.3)
+    vb.Simulation(small()).run(progress=lambda t, end, rate: calls.append((t, end, rate)),
+                               check_every=2_000)
+    assert len(calls) > 3 and calls[-1][0] == pytest.approx(0.3)
     assert all(end == pytest.approx(0.3) for _, end, _ in calls)
     assert [t for t, _, _ in calls] == sorted(t for t, _, _ in calls)
 
 
-def test_ctrl_c_returns_a_partial_result_and_run_resumes(fake_engine) -> None:
-    fake_engine.Engine.events_per_second = 1e9
-    fake_engine.Engine.raise_on_call = (3, KeyboardInterrupt())
+def _interrupt_on_call(n: int):
+    calls = []
+
+    def progress(t: float, end: float, rate: float) -> None:
+        calls.append(t)
+        if len(calls) == n:
+            raise KeyboardInterrupt
+
+    return progress
+
+
+def test_ctrl_c_returns_a_partial_result_and_run_resumes() -> None:
     sim = vb.Simulation(small())
-    result = sim.run()
+    result = sim.run(progress=_interrupt_on_call(3), check_every=2_000)
     assert result.partial and result.summary["partial"] is True
     assert sim.time < sim.end_time
     again = sim.run()
     assert not again.partial and sim.time == pytest.approx(sim.end_time)
 
 
-def test_engine_errors_become_vibrobox_errors(fake_engine) -> None:
-    fake_engine.Engine.raise_on_call = (1, fake_engine.EngineError("watchdog: stalled"))
-    with pytest.raises(vb.EngineError, match="watchdog"):
-        vb.Simulation(small()).run()
-    with pytest.raises(vb.ConfigError, match="particles") as info:
-        vb.Simulation(small().with_overrides({"system.particles": 10**8,
-                                              "boundary.height": 1e6}))
-    assert info.value.keys == ["particles"]
+def test_a_stall_is_a_stall_error_with_its_data() -> None:
+    stalling = small().with_overrides({"run.watchdog_events": 1000, "run.watchdog_seconds": 1.0})
+    with pytest.raises(vb.StallError, match="stalled") as info:
+        vb.Simulation(stalling).run()
+    assert isinstance(info.value, vb.EngineError)
+    assert info.value.events >= 1000 and info.value.window == 1.0
+    assert 0 <= info.value.time <= 0.3
 
 
-def test_simulation_accepts_paths_dicts_and_none(fake_engine, tmp_path: Path) -> None:
+def test_an_engine_config_error_names_the_users_key(monkeypatch) -> None:
+    """What only the engine refuses comes back as vibrobox.ConfigError naming the user's dotted
+    key, built from the engine exception's attributes (the engine names its own fields)."""
+    engine_json = vb.Config.engine_json
+
+    def bad_diameter(self: vb.Config) -> str:
+        cfg = json.loads(engine_json(self))
+        cfg["diameter"] = -0.002
+        return json.dumps(cfg)
+
+    monkeypatch.setattr(vb.Config, "engine_json", bad_diameter)
+    with pytest.raises(vb.ConfigError) as info:
+        vb.Simulation(small())
+    assert info.value.keys == ["system.diameter"]
+    assert str(info.value).startswith("engine rejected the config: system.diameter = -0.002: ")
+    cause = info.value.__cause__
+    assert isinstance(cause, _core.ConfigError) and cause.value == "-0.002" and cause.allowed
+
+
+@pytest.mark.parametrize("engine_key, user_key", [
+    ("diameter", "system.diameter"), ("system.diameter", "system.diameter"),
+    ("piston_law.r0", "collisions.piston.r0"), ("pair_law.restitution", "collisions.restitution"),
+    ("phase_bins", "run.samples_per_period"), ("snapshot_times", "output.snapshots"),
+    ("lid_tangential_restitution", "collisions.lid.tangential_restitution"),
+])
+def test_engine_fields_map_to_user_keys(engine_key: str, user_key: str) -> None:
+    from vibrobox.config.engine_keys import user_key as translate
+
+    assert translate(engine_key) == user_key
+
+
+def test_every_engine_field_has_a_user_key() -> None:
+    from vibrobox.config.engine_keys import ENGINE_KEYS
+
+    engine = json.loads(vb.Simulation(small())._engine.config_json())
+    assert set(engine) - {"neighbours"} <= set(ENGINE_KEYS)
+    assert set(_core.limits()) - {"restitution", "r0", "v0"} <= set(ENGINE_KEYS)
+
+
+@pytest.mark.parametrize("panic", [_core.InternalError, _core.PanicException])
+def test_panics_are_recognised_by_type(panic: type[BaseException]) -> None:
+    with pytest.raises(vb.EngineError, match="internal engine error: boom"), \
+            _engine_errors(_core):
+        raise panic("boom")
+
+
+def test_checkpoint_refusals_are_checkpoint_errors(tmp_path: Path) -> None:
+    sim = vb.Simulation(small())
+    sim.advance(0.05)
+    path = sim.save_checkpoint(tmp_path / "c.vbx")
+    blob = bytearray(path.read_bytes())
+    blob[-100] ^= 0x10
+    (tmp_path / "flipped.vbx").write_bytes(bytes(blob))
+    with pytest.raises(vb.CheckpointError, match="flipped.vbx"):
+        vb.Simulation.from_checkpoint(tmp_path / "flipped.vbx")
+    # The header's config is outside the engine's checksum: it must match the engine's.
+    text = path.read_bytes().replace(b"seed = 1", b"seed = 3", 1)
+    (tmp_path / "header.vbx").write_bytes(text)
+    with pytest.raises(vb.CheckpointError, match="header.vbx.*not the one"):
+        vb.Simulation.from_checkpoint(tmp_path / "header.vbx")
+    with pytest.raises(vb.CheckpointError, match="missing.vbx"):
+        vb.Simulation.from_checkpoint(tmp_path / "missing.vbx")
+
+
+def test_simulation_accepts_paths_dicts_and_none(tmp_path: Path) -> None:
     path = tmp_path / "c.toml"
     path.write_text(small().to_toml())
     assert vb.Simulation(path).config.engine_config() == small().engine_config()
@@ -125,7 +202,7 @@ def test_simulation_accepts_paths_dicts_and_none(fake_engine, tmp_path: Path) ->
 # ----- writers ------------------------------------------------------------------------------
 
 
-def test_result_write_makes_every_file(fake_engine, tmp_path: Path) -> None:
+def test_result_write_makes_every_file(tmp_path: Path) -> None:
     result = vb.Simulation(small()).run()
     out = result.write(tmp_path / "out")
     for name in OUTPUT_FILES + ("snapshots.pvd",):
@@ -143,12 +220,17 @@ def test_result_write_makes_every_file(fake_engine, tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
-def test_nan_in_summary_is_written_as_null(fake_engine, tmp_path: Path) -> None:
-    out = vb.Simulation(small()).run().write(tmp_path / "out")
-    assert json.loads((out / "summary.json").read_text())["rotational_temperature_err"] is None
+def test_nan_in_summary_is_written_as_null(tmp_path: Path) -> None:
+    # Stopped within the first block of the measurement: no standard errors yet.
+    sim = vb.Simulation(small())
+    sim.advance(sim.warmup_end)
+    result = sim.run(progress=_interrupt_on_call(1), check_every=1_000)
+    assert result.partial
+    out = result.write(tmp_path / "out")
+    assert json.loads((out / "summary.json").read_text())["lid_pressure_err"] is None
 
 
-def test_existing_output_dir_is_refused_then_replaced_with_force(fake_engine,
+def test_existing_output_dir_is_refused_then_replaced_with_force(
                                                                  tmp_path: Path) -> None:
     out = tmp_path / "out"
     out.mkdir()
@@ -163,7 +245,7 @@ def test_existing_output_dir_is_refused_then_replaced_with_force(fake_engine,
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
-def test_empty_output_dir_is_fine(fake_engine, tmp_path: Path) -> None:
+def test_empty_output_dir_is_fine(tmp_path: Path) -> None:
     (tmp_path / "out").mkdir()
     vb.Simulation(small()).run().write(tmp_path / "out")
     assert (tmp_path / "out" / "summary.json").is_file()
@@ -186,7 +268,7 @@ def write_small(tmp_path: Path) -> Path:
     return path
 
 
-def test_cli_run_writes_everything(fake_engine, tmp_path: Path) -> None:
+def test_cli_run_writes_everything(tmp_path: Path) -> None:
     out = tmp_path / "out"
     res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(out),
                               "--set", "system.layers=1.5", "--set", "collisions.law=constant"])
@@ -197,15 +279,18 @@ def test_cli_run_writes_everything(fake_engine, tmp_path: Path) -> None:
     assert cfg.resolved.particles == 150 and cfg.collisions.law == "constant"
 
 
-def test_cli_without_config_runs_the_default(fake_engine, tmp_path: Path) -> None:
-    fake_engine.Engine.events_per_second = 1e6
-    res = runner.invoke(app, ["run", "--out", str(tmp_path / "o"), "--quiet"])
+SHORT_SET = ["--set", "run.warmup_periods=1", "--set", "run.measure_periods=2"]
+
+
+def test_cli_without_config_runs_the_default(tmp_path: Path) -> None:
+    res = runner.invoke(app, ["run", "--out", str(tmp_path / "o"), "--quiet", *SHORT_SET])
     assert res.exit_code == 0, res.output
     assert vb.Config.from_toml(tmp_path / "o" / "config.toml").to_dict() == \
-        vb.Config.default().to_dict()
+        vb.Config.default().with_overrides({"run.warmup_periods": 1,
+                                            "run.measure_periods": 2}).to_dict()
 
 
-def test_cli_config_errors_exit_2_naming_the_key(fake_engine, tmp_path: Path) -> None:
+def test_cli_config_errors_exit_2_naming_the_key(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text("[system]\ndiameter = -0.002\n")
     res = runner.invoke(app, ["run", str(bad), "--out", str(tmp_path / "o")])
@@ -222,7 +307,7 @@ def test_cli_config_errors_exit_2_naming_the_key(fake_engine, tmp_path: Path) ->
     assert res.exit_code == 2 and "cannot read config file" in res.output
 
 
-def test_cli_refuses_a_non_empty_output_dir(fake_engine, tmp_path: Path) -> None:
+def test_cli_refuses_a_non_empty_output_dir(tmp_path: Path) -> None:
     out = tmp_path / "out"
     out.mkdir()
     (out / "old.txt").write_text("old")
@@ -235,24 +320,34 @@ def test_cli_refuses_a_non_empty_output_dir(fake_engine, tmp_path: Path) -> None
     assert not (out / "old.txt").exists() and (out / "summary.json").is_file()
 
 
-def test_cli_engine_errors_exit_1(fake_engine, tmp_path: Path) -> None:
-    fake_engine.Engine.raise_on_call = (1, fake_engine.EngineError("overlap of disks 3 and 4"))
-    res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(tmp_path / "o")])
-    assert res.exit_code == 1
-    assert "engine error: overlap of disks 3 and 4" in res.output
-    assert "Traceback" not in res.output
-    fake_engine.Engine.raise_on_call = (1, fake_engine.EngineError("overlap of disks 3 and 4"))
+def test_cli_engine_errors_exit_1(tmp_path: Path) -> None:
+    stall = ["--set", "run.watchdog_events=1000", "--set", "run.watchdog_seconds=1.0"]
     res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(tmp_path / "o"),
-                              "--debug"])
+                              *stall])
+    assert res.exit_code == 1
+    assert "engine error: simulation stalled" in res.output
+    assert "Traceback" not in res.output
+    res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(tmp_path / "o"),
+                              "--debug", *stall])
     assert res.exit_code == 1 and "Traceback" in res.output
     assert not (tmp_path / "o").exists()
 
 
-def test_cli_ctrl_c_writes_partial_results(fake_engine, tmp_path: Path) -> None:
-    fake_engine.Engine.events_per_second = 1e9
-    fake_engine.Engine.raise_on_call = (2, KeyboardInterrupt())
+def test_cli_ctrl_c_writes_partial_results(tmp_path: Path, monkeypatch) -> None:
+    from vibrobox.simulation import Simulation
+
+    chunk = Simulation._chunk
+    calls = []
+
+    def interrupted(self, until: float, limit: int) -> bool:
+        calls.append(limit)
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # Ctrl-C arriving while the engine runs
+        return chunk(self, until, min(limit, 2_000))
+
+    monkeypatch.setattr(Simulation, "_chunk", interrupted)
     res = runner.invoke(app, ["run", str(write_small(tmp_path)), "--out", str(tmp_path / "o")])
-    assert res.exit_code == 130
+    assert res.exit_code == 130, res.output
     assert json.loads((tmp_path / "o" / "summary.json").read_text())["partial"] is True
 
 
@@ -261,8 +356,7 @@ def test_cli_version() -> None:
     assert res.exit_code == 0 and vb.__version__ in res.output
 
 
-def test_cli_bench_json(fake_engine, monkeypatch) -> None:
-    fake_engine.Engine.events_per_second = 1e8
+def test_cli_bench_json() -> None:
     res = runner.invoke(app, ["bench", "--json", "--quick"])
     assert res.exit_code == 0, res.output
     cases = json.loads(res.stdout)

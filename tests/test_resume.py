@@ -87,3 +87,30 @@ def test_resume_of_an_empty_directory_says_so(tmp_path: Path) -> None:
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 2
     assert "nothing to resume" in err
+
+
+def _checkpoint_dir(tmp_path: Path) -> Path:
+    import vibrobox as vb
+
+    cut = tmp_path / "cut"
+    sim = vb.Simulation({"system": {"layers": 1.0},
+                         "run": {"warmup_periods": 1, "measure_periods": 2}})
+    sim.advance(0.02)
+    sim.save_checkpoint(cut / "checkpoint.vbx")
+    return cut
+
+
+def test_resume_refuses_a_corrupted_checkpoint_naming_the_file(tmp_path: Path) -> None:
+    """A flipped bit and a truncation: exit 2, one line naming the file and what is wrong."""
+    cut = _checkpoint_dir(tmp_path)
+    path = cut / "checkpoint.vbx"
+    good = path.read_bytes()
+    for damaged in (good[:-200] + bytes([good[-200] ^ 0x04]) + good[-199:],
+                    good[: len(good) // 2]):
+        path.write_bytes(damaged)
+        proc = _vibrobox("run", "--resume", str(cut))
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 2, err
+        assert str(path) in err and "checksum mismatch" in err, err
+        assert "Traceback" not in err and err.count(str(path)) == 1
+        assert not (cut / "summary.json").exists()

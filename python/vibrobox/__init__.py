@@ -10,21 +10,30 @@ The engine is written in Rust (``vibrobox._core``); this package is the user's s
 
 A sweep (many configs, run on dask.distributed) is read back with ``vb.load_sweep(DIR)``.
 
-Configuration errors raise :class:`ConfigError`, engine failures :class:`EngineError`, whichever
-side detects them.
+Configuration errors raise :class:`ConfigError`, engine failures :class:`EngineError` (a refused
+checkpoint :class:`CheckpointError`, a watchdog stall :class:`StallError`), whichever side detects
+them.
 """
 
 from vibrobox._version import __version__
 from vibrobox.config import Config
-from vibrobox.errors import ConfigError, EngineError, OutputExistsError
+from vibrobox.errors import (
+    CheckpointError,
+    ConfigError,
+    EngineError,
+    OutputExistsError,
+    StallError,
+)
 
 __all__ = [
+    "CheckpointError",
     "Config",
     "ConfigError",
     "EngineError",
     "OutputExistsError",
     "Result",
     "Simulation",
+    "StallError",
     "SweepSpec",
     "__version__",
     "load_sweep",

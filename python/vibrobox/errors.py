@@ -1,16 +1,18 @@
-"""The two exception classes users catch.
+"""The exception classes users catch.
 
 Every invalid configuration value, whether it is caught by the Python-side validation or by the
-engine, surfaces as :class:`ConfigError`; every failure of a running simulation (watchdog stall,
-broken invariant, internal panic) surfaces as :class:`EngineError`. The compiled engine defines
-its own classes of the same names (``vibrobox._core.ConfigError`` and
-``vibrobox._core.EngineError``); :mod:`vibrobox.simulation` converts them to these at the boundary,
-so ``except vibrobox.ConfigError`` catches both kinds.
+engine, surfaces as :class:`ConfigError`; every failure of a simulation (watchdog stall, broken
+invariant, refused checkpoint, internal panic) surfaces as :class:`EngineError`, or one of its
+two subclasses when it matters what went wrong: :class:`CheckpointError` (a checkpoint file that
+cannot be continued) and :class:`StallError` (the watchdog). The compiled engine defines its own
+classes (``vibrobox._core.ConfigError``, ``EngineError``, ``CheckpointError``, ``StallError``,
+``InternalError``); :mod:`vibrobox.simulation` converts them to these at the boundary, by type
+and from their attributes, so ``except vibrobox.ConfigError`` catches both kinds.
 """
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "EngineError", "OutputExistsError"]
+__all__ = ["CheckpointError", "ConfigError", "EngineError", "OutputExistsError", "StallError"]
 
 
 class ConfigError(ValueError):
@@ -35,7 +37,31 @@ class ConfigError(ValueError):
 
 
 class EngineError(RuntimeError):
-    """The engine stopped: a watchdog stall, a violated invariant or an internal error."""
+    """The engine stopped: a watchdog stall, a violated invariant, a refused checkpoint or an
+    internal error."""
+
+
+class CheckpointError(EngineError):
+    """A checkpoint file cannot be continued: not a vibrobox checkpoint, another format or
+    version, damaged (the checksum does not match) or inconsistent. The message names the file
+    and what is wrong."""
+
+
+class StallError(EngineError):
+    """The watchdog fired: events kept happening without simulated time advancing (inelastic
+    collapse; a contact time ``collisions.contact_time`` > 0 usually cures it).
+
+    Attributes:
+        time: simulated time at which the stall was detected [s].
+        events: events counted inside the window.
+        window: the window of simulated time [s] (``run.watchdog_seconds``).
+    """
+
+    def __init__(self, message: str, *, time: float, events: int, window: float) -> None:
+        super().__init__(message)
+        self.time = time
+        self.events = events
+        self.window = window
 
 
 class OutputExistsError(FileExistsError):

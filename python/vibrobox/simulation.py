@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import re
 import signal
 import threading
 import time as _time
@@ -23,7 +22,8 @@ from typing import Any
 
 from vibrobox._version import __version__
 from vibrobox.config import Config
-from vibrobox.errors import ConfigError, EngineError
+from vibrobox.config.engine_keys import engine_config_error
+from vibrobox.errors import CheckpointError, EngineError, StallError
 from vibrobox.io.atomic import write_bytes
 from vibrobox.result import Result, profile_frames, py_scalar, snapshot_dict, timeseries_frame
 
@@ -55,27 +55,26 @@ def _load_core() -> ModuleType:
     return _core
 
 
-_LEADING_KEY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)\b")
-
-
 @contextlib.contextmanager
 def _engine_errors(core: ModuleType) -> Iterator[None]:
-    """Turn the engine's exception classes into vibrobox's own."""
+    """Turn the engine's exceptions into vibrobox's own, by their type and from their attributes:
+    a ConfigError names the user's key (the engine names its own fields), a StallError keeps its
+    time, events and window, a panic (caught by the shell as InternalError, or an uncaught one,
+    pyo3's PanicException, which derives from BaseException) is an internal engine error."""
     try:
         yield
     except core.ConfigError as exc:
-        message = str(exc)
-        match = _LEADING_KEY.match(message)
-        raise ConfigError(f"engine rejected the config: {message}",
-                          [(match.group(1) if match else "", message)]) from exc
+        raise engine_config_error(exc) from exc
+    except core.CheckpointError as exc:
+        raise CheckpointError(str(exc)) from exc
+    except core.StallError as exc:
+        raise StallError(str(exc), time=exc.time, events=exc.events, window=exc.window) from exc
+    except core.InternalError as exc:
+        raise EngineError(f"internal engine error: {exc}") from exc
     except core.EngineError as exc:
         raise EngineError(str(exc)) from exc
-    except BaseException as exc:
-        # A Rust panic that the shell did not convert arrives as pyo3's PanicException, which
-        # derives from BaseException; it is an engine failure like any other.
-        if type(exc).__name__ == "PanicException":
-            raise EngineError(f"internal engine error: {exc}") from exc
-        raise
+    except core.PanicException as exc:
+        raise EngineError(f"internal engine error: {exc}") from exc
 
 
 def _as_config(config: Config | str | Path | Mapping[str, Any] | None) -> Config:
@@ -186,31 +185,52 @@ class Simulation:
         to the end gives results bit-identical to a run that never stopped.
 
         Raises:
-            EngineError: the file is not a vibrobox checkpoint, or was written by another
-                version or format (it is refused, never misread).
+            CheckpointError: the file cannot be continued, with its name and what is wrong: not
+                a vibrobox checkpoint, another version or format (it is refused, never misread),
+                damaged (the engine's checksum) or inconsistent (the engine's structural
+                validation, or a header whose config is not the engine's).
         """
-        blob = Path(path).read_bytes()
+        try:
+            blob = Path(path).read_bytes()
+        except OSError as exc:
+            raise CheckpointError(f"cannot read the checkpoint '{path}': "
+                                  f"{exc.strerror or exc}") from exc
         if not blob.startswith(_CHECKPOINT_MAGIC):
-            raise EngineError(f"'{path}' is not a vibrobox checkpoint")
+            raise CheckpointError(f"'{path}' is not a vibrobox checkpoint")
         at = len(_CHECKPOINT_MAGIC)
         size = int.from_bytes(blob[at:at + 8], "little")
         try:
             header = json.loads(blob[at + 8:at + 8 + size].decode("utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise EngineError(f"'{path}': damaged checkpoint header") from exc
+            if not isinstance(header, dict):
+                raise ValueError("not a JSON object")
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise CheckpointError(f"'{path}': damaged checkpoint header ({exc})") from exc
         if header.get("format") != _CHECKPOINT_FORMAT:
-            raise EngineError(f"'{path}': checkpoint format {header.get('format')!r}, this "
-                              f"vibrobox reads format {_CHECKPOINT_FORMAT} only")
+            raise CheckpointError(f"'{path}': checkpoint format {header.get('format')!r}, this "
+                                  f"vibrobox reads format {_CHECKPOINT_FORMAT} only")
         if header.get("vibrobox_version") != __version__:
-            raise EngineError(f"'{path}' was written by vibrobox {header.get('vibrobox_version')}"
-                              f", this is {__version__}; continue it with the version that "
-                              f"wrote it")
+            raise CheckpointError(f"'{path}' was written by vibrobox "
+                                  f"{header.get('vibrobox_version')}, this is {__version__}; "
+                                  f"continue it with the version that wrote it")
         sim = cls.__new__(cls)
-        sim.config = Config.from_toml_str(header["config"], source=str(path))
         sim._core = _load_core()
-        with _engine_errors(sim._core):
-            sim._engine = sim._core.Engine.load_checkpoint(blob[at + 8 + size:])
-        sim._wall_seconds = float(header.get("wall_seconds", 0.0))
+        try:
+            with _engine_errors(sim._core):
+                sim._engine = sim._core.Engine.load_checkpoint(blob[at + 8 + size:])
+        except CheckpointError as exc:
+            raise CheckpointError(f"'{path}': {exc}") from exc
+        try:
+            sim.config = Config.from_toml_str(str(header["config"]), source=str(path))
+            wall_seconds = float(header.get("wall_seconds", 0.0))
+        except (KeyError, ValueError, TypeError) as exc:  # ConfigError is a ValueError
+            raise CheckpointError(f"'{path}': damaged checkpoint header: the config "
+                                  f"({exc})") from exc
+        # The header is outside the engine's checksum: its config must be the engine's.
+        ours, engine = json.loads(sim.config.engine_json()), json.loads(sim._engine.config_json())
+        if any(engine.get(key) != value for key, value in ours.items()):
+            raise CheckpointError(f"'{path}': damaged checkpoint header: its config is not the "
+                                  f"one the engine state was run with")
+        sim._wall_seconds = wall_seconds
         sim._chunk_events = _FIRST_CHUNK_EVENTS
         return sim
 

@@ -40,7 +40,7 @@ from vibrobox.cli.common import (
 )
 from vibrobox.cli.progress import RunProgress, duration
 from vibrobox.config import Config
-from vibrobox.errors import ConfigError, EngineError, OutputExistsError
+from vibrobox.errors import CheckpointError, ConfigError, EngineError, OutputExistsError
 from vibrobox.io.atomic import make_dirs, write_text
 from vibrobox.observables import SUMMARY, count_names, mean_names, value_names
 
@@ -141,6 +141,8 @@ def run(
         dest, replace = _destination(work)
         try:
             sim = Simulation.from_checkpoint(state)
+        except CheckpointError as exc:  # its message names the file and what is wrong
+            raise fail(f"cannot resume: {exc}", EXIT_USAGE) from None
         except EngineError as exc:
             raise fail(f"cannot resume from '{state}': {exc}", EXIT_USAGE) from None
         try:
