@@ -241,7 +241,7 @@ mod tests {
         for step in 0..20_000 {
             let leaf = rng.random_range(0..n);
             // Coarse times make ties common, which exercises the tie rule.
-            let time = (rng.random_range(0..50) as f64) + step as f64 * 0.0;
+            let time = rng.random_range(0..50) as f64;
             tree.set(leaf, time);
             heap.set(leaf, time);
             assert_eq!(tree.earliest(), heap.earliest(), "step {step}");

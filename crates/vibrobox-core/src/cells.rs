@@ -409,3 +409,105 @@ impl Iterator for Members<'_> {
         Some(k)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    fn members(g: &CellGrid, c: usize) -> Vec<usize> {
+        let mut m: Vec<usize> = g.members(c).collect();
+        m.sort();
+        m
+    }
+
+    #[test]
+    fn insert_move_and_remove_keep_the_lists() {
+        let mut g = CellGrid::new(1.0, 0.0, 1.0, 0.1, false, 4);
+        assert_eq!((g.nx, g.nz), (9, 9));
+        for i in 0..4 {
+            g.insert(i, 5);
+        }
+        assert_eq!(members(&g, 5), vec![0, 1, 2, 3]);
+        g.move_to(2, 7); // from the middle of a list
+        g.move_to(3, 7); // the head
+        g.move_to(0, 7); // the tail
+        g.move_to(0, 7); // no-op
+        assert_eq!(members(&g, 5), vec![1]);
+        assert_eq!(members(&g, 7), vec![0, 2, 3]);
+        assert_eq!((g.cell_of(0), g.cell_of(1)), (7, 5));
+        g.move_to(1, 7);
+        assert!(members(&g, 5).is_empty());
+        // What restore() accepts is exactly what the grid keeps.
+        let mut h = CellGrid::new(1.0, 0.0, 1.0, 0.1, false, 4);
+        h.restore(g.links()).unwrap();
+        assert_eq!(members(&h, 7), vec![0, 1, 2, 3]);
+    }
+
+    #[test]
+    fn neighbour_cells_hold_every_pair_within_one_side() {
+        // Random points, every pair closer than the minimum side (by the minimum image where
+        // periodic) must find each other in the 3 × 3 block, for grids periodic in z or not and
+        // for narrow grids with fewer than three cells across.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        for &(w, h, side, periodic_z) in &[(1.0, 0.6, 0.05, false), (1.0, 0.6, 0.05, true), (0.25, 0.3, 0.1, true), (0.15, 0.5, 0.07, false)] {
+            let n = 300;
+            let mut g = CellGrid::new(w, -0.1, h, side, periodic_z, n);
+            let pts: Vec<(f64, f64)> = (0..n).map(|_| (rng.random_range(0.0..w), rng.random_range(-0.1..h - 0.1))).collect();
+            for (i, &(x, z)) in pts.iter().enumerate() {
+                g.insert(i, g.locate(x, z));
+            }
+            let near = |i: usize| -> Vec<usize> {
+                let (cells, k) = g.near_cells(g.cell_of(i));
+                let mut v: Vec<usize> = cells[..k].iter().flat_map(|&c| g.members(c as usize)).collect();
+                v.sort();
+                v
+            };
+            for i in 0..n {
+                let cand = near(i);
+                let mut dedup = cand.clone();
+                dedup.dedup();
+                assert_eq!(cand, dedup, "a disk listed twice among the neighbours");
+                for j in 0..n {
+                    let mut dx = (pts[i].0 - pts[j].0).abs();
+                    dx = dx.min(w - dx);
+                    let mut dz = (pts[i].1 - pts[j].1).abs();
+                    if periodic_z {
+                        dz = dz.min(h - dz);
+                    }
+                    if dx * dx + dz * dz < side * side {
+                        assert!(cand.binary_search(&j).is_ok(), "pair ({i}, {j}) at distance {} missed", (dx * dx + dz * dz).sqrt());
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn crossing_the_periodic_faces_wraps_and_counts_images() {
+        let mut g = CellGrid::new(1.0, 0.0, 1.0, 0.25, true, 1);
+        assert_eq!((g.nx, g.nz), (3, 3));
+        g.insert(0, g.locate(0.9, 0.9)); // the top-right cell
+        assert_eq!(g.cell_of(0), 8);
+        let (_, xhi, _, zhi) = g.faces(0);
+        assert_eq!((xhi, zhi), (1.0, 1.0));
+        g.cross(0, 1);
+        assert_eq!(g.cell_of(0), 6);
+        assert_eq!(g.image_x[0], 1);
+        // In the disk's own frame the new cell lies one period to the right.
+        let (xlo, xhi, _, _) = g.faces(0);
+        assert!((xlo - 1.0).abs() < 1e-15 && (xhi - (1.0 + 1.0 / 3.0)).abs() < 1e-15, "{xlo} {xhi}");
+        g.cross(0, 2);
+        assert_eq!((g.cell_of(0), g.image_z[0]), (0, 1));
+        g.cross(0, -1);
+        g.cross(0, -2);
+        assert_eq!((g.cell_of(0), g.image_x[0], g.image_z[0]), (8, 0, 0));
+        assert_eq!(g.take_images(0), (0, 0));
+        // Locating wraps x always, z only when periodic.
+        assert_eq!(g.locate(-0.1, 1.1), g.locate(0.9, 0.1));
+        let closed = CellGrid::new(1.0, 0.0, 1.0, 0.25, false, 1);
+        assert_eq!(closed.locate(0.5, 5.0), closed.locate(0.5, 0.99));
+        assert_eq!(closed.locate(0.5, -5.0), closed.locate(0.5, 0.0));
+    }
+}

@@ -11,8 +11,6 @@ use crate::vec2::Vec2;
 /// What a collision did, for the observers.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Impact {
-    /// Normal approach speed |g_n| (or |u_n| at a wall) [m/s].
-    pub impact_speed: f64,
     /// Kinetic energy lost, divided by the disk mass [m²/s²].
     pub energy_lost_per_mass: f64,
     /// Momentum given to disk i along n̂, divided by the disk mass [m/s] (≥ 0).
@@ -79,7 +77,7 @@ pub fn collide_disks(
         *omega_j += dw;
         lost += 0.25 * (q / (1.0 + q)) * (1.0 - rough.beta * rough.beta) * big_g * big_g;
     }
-    Some(Impact { impact_speed: -gn, energy_lost_per_mass: lost, normal_impulse_per_mass: jn })
+    Some(Impact { energy_lost_per_mass: lost, normal_impulse_per_mass: jn })
 }
 
 /// Collides disk i with a flat wall of infinite mass whose normal `normal` points into the box
@@ -113,7 +111,7 @@ pub fn collide_wall(
         *omega += (1.0 + rough.beta) / (radius * (1.0 + q)) * big_g;
         lost += 0.5 * (q / (1.0 + q)) * (1.0 - rough.beta * rough.beta) * big_g * big_g;
     }
-    Some(Impact { impact_speed: -un, energy_lost_per_mass: lost, normal_impulse_per_mass: jn })
+    Some(Impact { energy_lost_per_mass: lost, normal_impulse_per_mass: jn })
 }
 
 #[cfg(test)]
@@ -129,7 +127,6 @@ mod tests {
         assert_eq!(vi, Vec2::new(1.0, 0.0));
         assert_eq!(vj, Vec2::new(-1.0, 0.0));
         assert_eq!(imp.energy_lost_per_mass, 0.0);
-        assert_eq!(imp.impact_speed, 2.0);
     }
 
     #[test]

@@ -373,3 +373,79 @@ impl Measurement {
 pub fn kinetic(m: f64, v: Vec2) -> f64 {
     0.5 * m * v.norm2()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A window [0, B) of B one-second blocks, with block k holding `(a_k, b_k)` as lid
+    /// momentum and lid collisions and one sample of kinetic energy a_k.
+    fn filled(a: &[f64], b: &[f64]) -> Measurement {
+        let nb = a.len();
+        let mut m = Measurement::new(0.0, nb as f64, nb, 0.0, 1.0, 1, 0, 1.0);
+        for k in 0..nb {
+            let s = m.block(k as f64 + 0.5).unwrap();
+            s.lid_momentum += a[k];
+            s.lid_collisions += b[k];
+            s.samples += 1.0;
+            s.kinetic += a[k];
+        }
+        m
+    }
+
+    fn mean_of_blocks(w: Window) -> Vec<(&'static str, f64)> {
+        vec![("mean", w.sums.kinetic / w.sums.samples)]
+    }
+
+    fn ratio_of_sums(w: Window) -> Vec<(&'static str, f64)> {
+        vec![("ratio", w.sums.lid_momentum / w.sums.lid_collisions)]
+    }
+
+    #[test]
+    fn jackknife_of_a_mean_is_the_standard_error_of_the_mean() {
+        // For X = the mean of the block values, the leave-one-out values are
+        // (B x̄ − x_k)/(B − 1), and the jackknife error reduces exactly to s/√B with s the
+        // sample standard deviation (B − 1 in the denominator).
+        let x = [3.0, 1.0, 4.0, 1.0, 5.0, 9.0, 2.0, 6.0];
+        let nb = x.len() as f64;
+        let m = filled(&x, &[1.0; 8]);
+        let out = m.estimate(nb, mean_of_blocks);
+        let mean = x.iter().sum::<f64>() / nb;
+        let s2 = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (nb - 1.0);
+        assert!((out["mean"] - mean).abs() < 1e-14);
+        assert!((out["mean_err"] - (s2 / nb).sqrt()).abs() < 1e-13, "{} vs {}", out["mean_err"], (s2 / nb).sqrt());
+        assert_eq!(out["measured_seconds"], nb);
+    }
+
+    #[test]
+    fn jackknife_of_a_ratio_by_hand_and_against_the_delta_method() {
+        // By hand, a = (1, 2, 3), b = (1, 1, 2): R = 6/4; leaving out one block gives 5/3, 4/3,
+        // 3/2, whose mean is 3/2 and deviations 1/6, −1/6, 0; the jackknife variance is
+        // (B − 1)/B Σ dev² = (2/3)(1/18) = 1/27.
+        let out = filled(&[1.0, 2.0, 3.0], &[1.0, 1.0, 2.0]).estimate(3.0, ratio_of_sums);
+        assert!((out["ratio"] - 1.5).abs() < 1e-15);
+        assert!((out["ratio_err"] - (1.0f64 / 27.0).sqrt()).abs() < 1e-14, "{}", out["ratio_err"]);
+        // The delta method, var R ≈ B/(B − 1) Σ (a_k − R b_k)² / (Σ b)², gives 3/64 here: the
+        // two agree to O(1/B) (within 15 % at B = 3) ...
+        let delta = (3.0f64 / 64.0).sqrt();
+        assert!((out["ratio_err"] / delta - 1.0).abs() < 0.15);
+        // ... and closely for many blocks of smoothly varying data.
+        let nb = 400;
+        let a: Vec<f64> = (0..nb).map(|k| 10.0 + (k as f64 * 0.7).sin() * 3.0).collect();
+        let b: Vec<f64> = (0..nb).map(|k| 5.0 + (k as f64 * 1.3).cos()).collect();
+        let out = filled(&a, &b).estimate(nb as f64, ratio_of_sums);
+        let (sa, sb) = (a.iter().sum::<f64>(), b.iter().sum::<f64>());
+        let r = sa / sb;
+        let ss: f64 = a.iter().zip(&b).map(|(x, y)| (x - r * y).powi(2)).sum();
+        let delta = (nb as f64 / (nb as f64 - 1.0) * ss / (sb * sb)).sqrt();
+        assert!((out["ratio"] - r).abs() < 1e-12);
+        assert!((out["ratio_err"] / delta - 1.0).abs() < 0.01, "{} vs {delta}", out["ratio_err"]);
+    }
+
+    #[test]
+    fn errors_wait_for_two_complete_blocks() {
+        let m = filled(&[1.0, 2.0, 3.0, 4.0], &[1.0; 4]);
+        assert!(m.estimate(1.5, mean_of_blocks)["mean_err"].is_nan());
+        assert!(m.estimate(2.0, mean_of_blocks)["mean_err"].is_finite());
+    }
+}

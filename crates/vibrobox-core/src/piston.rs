@@ -78,11 +78,6 @@ impl Piston {
         self.accel
     }
 
-    /// Duration of one segment, 2 t0 = T/2 [s].
-    pub fn segment_length(&self) -> f64 {
-        2.0 * self.t0
-    }
-
     /// The segment with index k.
     #[inline]
     pub fn segment(&self, k: i64) -> Segment {

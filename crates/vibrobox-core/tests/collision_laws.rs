@@ -93,7 +93,6 @@ proptest! {
         prop_assert!(close(before.x, after.x, s) && close(before.z, after.z, s), "{before:?} → {after:?}");
         let gn = (vi - vj).dot(n);
         prop_assert!(close(imp.normal_impulse_per_mass, 0.5 * (1.0 + r) * -gn, s));
-        prop_assert!(close(imp.impact_speed, -gn, s));
         // The impulse on i is along +n̂ (it pushes i away from j).
         prop_assert!((a - vi).dot(n) > 0.0);
     }
@@ -218,7 +217,6 @@ proptest! {
         let g1 = u1.dot(t) - RADIUS * w1;
         prop_assert!(close(g1, -beta * g0, s), "G {g0} → {g1}");
         prop_assert!(close(imp.normal_impulse_per_mass, (1.0 + r) * -un, s));
-        prop_assert!(close(imp.impact_speed, -un, s));
         let formula = 0.5 * (1.0 - r * r) * un * un + 0.5 * (Q / (1.0 + Q)) * (1.0 - beta * beta) * g0 * g0;
         let lost_wall_frame = energy(u0, w) - energy(u1, w1);
         prop_assert!(close(lost_wall_frame, formula, s * s), "lost {lost_wall_frame}, formula {formula}");

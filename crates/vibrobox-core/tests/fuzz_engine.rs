@@ -8,15 +8,13 @@
 //!   containment, calendar, cells) after each one. The only acceptable failure is the
 //!   watchdog's `Error::Stall`, and only where the physics allows a stall: without the TC model
 //!   (inelastic collapse) or in a box with no room above the disks (h = d).
-//!   Ignored: the engine misses collisions across the periodic x face (bug A below);
-//!   `small_configs_keep_every_invariant_up_to_the_first_overlap` runs meanwhile.
 //! - `single_disk_configs_keep_every_invariant`: the same with one disk (walls, piston, lid,
 //!   cells, samples and snapshots without any pair).
 //! - `elastic_boxes_conserve_energy`: elastic collisions (r = 1, smooth or perfectly rough)
 //!   without a moving floor: the total energy stays constant to rounding, which catches a wrong
 //!   trajectory or collision rule that keeps every geometric invariant.
-//! - `denser_small_configs_are_placed`: area fractions 0.3 … 0.5, far below the 0.8 that
-//!   `validate()` allows: `Engine::new` must place the disks. Ignored: bug B.
+//! - `denser_small_configs_are_placed`: area fractions 0.3 … 0.5, below the bound
+//!   (`MAX_AREA_FRACTION`, 0.8) that `validate()` enforces: `Engine::new` must place the disks.
 //! - `arbitrary_values_are_accepted_or_refused_by_name`: a valid config with one to four of its
 //!   fields replaced by hostile values (NaN, ±inf, 0, −0, negative, huge, subnormal, the
 //!   extremes of the integers): `Engine::new` succeeds, or returns the same `Error::Config` as
@@ -239,8 +237,6 @@ enum Outcome {
     Ran,
     /// The watchdog fired where the physics allows it.
     Stalled,
-    /// Two disks overlapped (only reported when asked to tolerate it, see `run_checked`).
-    Overlap,
 }
 
 /// Whether a stall is physics: inelastic collapse needs collisions that stay inelastic however
@@ -255,8 +251,7 @@ fn no_room(cfg: &EngineConfig) -> bool {
 }
 
 /// Runs up to `EVENTS` events with every invariant checked after each; Err describes a failure.
-/// With `tolerate_overlap` the first overlap ends the run as `Outcome::Overlap` (bug A).
-fn run_checked(cfg: &EngineConfig, tolerate_overlap: bool) -> Result<Outcome, String> {
+fn run_checked(cfg: &EngineConfig) -> Result<Outcome, String> {
     let mut e = Engine::new(cfg.clone()).map_err(|err| format!("Engine::new refused a valid config: {err}"))?;
     e.check().map_err(|err| format!("initial state: {err}"))?;
     let end = e.end_time();
@@ -280,9 +275,6 @@ fn run_checked(cfg: &EngineConfig, tolerate_overlap: bool) -> Result<Outcome, St
         }
         last = t;
         if let Err(err) = e.check() {
-            if tolerate_overlap && err.to_string().contains(" overlap by ") {
-                return Ok(Outcome::Overlap);
-            }
             return Err(format!("event {k} at t = {t}: {err}"));
         }
         let finite = |d: &vibrobox_core::Disk| [d.pos.x, d.pos.z, d.vel.x, d.vel.z, d.omega, d.t].iter().all(|v| v.is_finite());
@@ -296,9 +288,9 @@ fn run_checked(cfg: &EngineConfig, tolerate_overlap: bool) -> Result<Outcome, St
     Ok(Outcome::Ran)
 }
 
-fn check_run(cfg: &EngineConfig, tolerate_overlap: bool) -> Result<Outcome, TestCaseError> {
+fn check_run(cfg: &EngineConfig) -> Result<Outcome, TestCaseError> {
     cfg.validate().map_err(|e| TestCaseError::fail(format!("the generator made an invalid config ({e}): {}", json(cfg))))?;
-    guarded(cfg, || run_checked(cfg, tolerate_overlap).map_err(|why| TestCaseError::fail(format!("{why}\nconfig: {}", json(cfg)))))
+    guarded(cfg, || run_checked(cfg).map_err(|why| TestCaseError::fail(format!("{why}\nconfig: {}", json(cfg)))))
 }
 
 // ----- energy -----------------------------------------------------------------------------
@@ -492,20 +484,12 @@ proptest! {
 
     #[test]
     fn random_small_configs_keep_every_invariant(cfg in small_config()) {
-        check_run(&cfg, false)?;
-    }
-
-    #[test]
-    fn small_configs_keep_every_invariant_up_to_the_first_overlap(cfg in small_config()) {
-        // Until bug A is fixed: every other invariant (containment, calendar, cells, finite
-        // states, a clock that never runs back, stalls only where physics allows them) holds
-        // up to the first overlap.
-        check_run(&cfg, true)?;
+        check_run(&cfg)?;
     }
 
     #[test]
     fn single_disk_configs_keep_every_invariant(cfg in config_in(geometry(Just(1usize), 0.0005..=0.3))) {
-        prop_assert_ne!(check_run(&cfg, false)?, Outcome::Overlap);
+        check_run(&cfg)?;
     }
 
     /// In a box at least four diameters across and four deep (room for a lattice), the disks
