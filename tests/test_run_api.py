@@ -205,7 +205,7 @@ def test_cost_estimate_is_within_a_factor_of_two_of_the_run() -> None:
     from vibrobox.cost import estimate_cost
 
     cfg = vb.Config.default().with_overrides({"system.layers": 1.5,
-                                              "run.measure_periods": 4000})
+                                              "run.measure_periods": 10000})
     estimate = estimate_cost(cfg, budget=1.0)
     assert not estimate.exact
     assert 0 < estimate.calibration_simulated_seconds < estimate.end_time

@@ -5,6 +5,7 @@ progress without a terminal is a plain line every few seconds. Real processes, r
 
 from __future__ import annotations
 
+import glob
 import json
 import os
 import re
@@ -24,8 +25,8 @@ pytestmark = requires_core
 
 # About six minutes of computing: a test that sees it end quickly knows it never ran.
 _LONG = ["--set", "run.measure_periods=100000"]
-# A few seconds.
-_SHORT = ["--set", "system.layers=1.5", "--set", "run.measure_periods=3000",
+# Some seconds (about 10 at 5 M events/s): long enough to be stopped half-way.
+_SHORT = ["--set", "system.layers=1.5", "--set", "run.measure_periods=10000",
           "--set", "run.samples_per_period=8"]
 
 
@@ -38,9 +39,9 @@ def _start(*args: str, cwd: Path | None = None) -> subprocess.Popen:
 def _wait_for(path_glob: Path, proc: subprocess.Popen, timeout: float = 60) -> Path:
     deadline = time.monotonic() + timeout
     while True:
-        found = sorted(path_glob.parent.glob(path_glob.name))
+        found = sorted(glob.glob(str(path_glob)))
         if found:
-            return found[0]
+            return Path(found[0])
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline, f"{path_glob} did not appear"
         time.sleep(0.05)
@@ -114,6 +115,30 @@ def test_results_go_to_a_fallback_when_out_breaks_during_the_run(tmp_path: Path)
         assert (fallbacks[0] / name).is_file(), name
 
 
+def test_interrupted_run_whose_out_broke_can_be_resumed_from_the_fallback(
+        tmp_path: Path) -> None:
+    parent, work = tmp_path / "parent", tmp_path / "work"
+    work.mkdir()
+    parent.mkdir()
+    proc = _start("run", "--out", str(parent / "run"), "-q", "--checkpoint-every", "0.5",
+                  *_SHORT, cwd=work)
+    _wait_for(parent / "run" / "checkpoint.vbx", proc)
+    shutil.rmtree(parent)
+    parent.write_text("in the way")
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    (fallback,) = work.glob("run.fallback-*")
+    assert f"vibrobox run --resume {fallback}" in err
+    assert (fallback / "checkpoint.vbx").is_file()
+    assert json.loads((fallback / "summary.json").read_text())["partial"] is True
+    proc = _start("run", "--resume", str(fallback), "-q")
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert json.loads((fallback / "summary.json").read_text())["partial"] is False
+    assert not (fallback / "checkpoint.vbx").exists()
+
+
 # ----- item 2: --force keeps the old results until the new ones are complete ----------------
 
 
@@ -125,8 +150,9 @@ def test_force_then_ctrl_c_keeps_the_old_results_and_resume_replaces_them(
     (old / "notes.txt").write_text("a week of computing")
     before = {p.name: p.read_bytes() for p in old.iterdir()}
 
-    proc = _start("run", "--out", str(old), "--force", "-q", *_SHORT)
-    time.sleep(3.0)
+    proc = _start("run", "--out", str(old), "--force", "-q", "--checkpoint-every", "0.5",
+                  *_SHORT)
+    _wait_for(tmp_path / "old.partial-*" / "checkpoint.vbx", proc)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
@@ -144,7 +170,7 @@ def test_force_then_ctrl_c_keeps_the_old_results_and_resume_replaces_them(
     assert not work.exists(), "the work directory stays after the results replaced OUT"
     assert not (old / "notes.txt").exists()
     summary = json.loads((old / "summary.json").read_text())
-    assert summary["partial"] is False and summary["simulated_seconds"] == 152.5
+    assert summary["partial"] is False and summary["simulated_seconds"] == 502.5
     assert sorted(p.name for p in tmp_path.iterdir()) == ["old"]
 
 
@@ -209,8 +235,8 @@ def _seconds(hms: str) -> int:
 def test_progress_without_a_terminal_is_a_line_every_few_seconds(tmp_path: Path) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "vibrobox", "run", "--out", str(tmp_path / "o"), "--log-every",
-         "1", "--set", "system.layers=1.5", "--set", "run.measure_periods=6000",
-         "--set", "run.samples_per_period=8"],
+         "1", "--set", "system.layers=1.5", "--set", "run.measure_periods=12000",
+         "--set", "run.samples_per_period=2"],
         capture_output=True, text=True, env=cli_env(), timeout=300)
     assert proc.returncode == 0, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.startswith("progress:")]
@@ -239,8 +265,8 @@ def test_progress_bar_on_a_terminal_shows_no_early_estimate(tmp_path: Path) -> N
     env["COLUMNS"] = "160"
     proc = subprocess.Popen(
         [sys.executable, "-m", "vibrobox", "run", "--out", str(tmp_path / "o"),
-         "--set", "system.layers=1.5", "--set", "run.measure_periods=4000",
-         "--set", "run.samples_per_period=8"],
+         "--set", "system.layers=1.5", "--set", "run.measure_periods=12000",
+         "--set", "run.samples_per_period=2"],
         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=slave, env=env)
     os.close(slave)
     chunks = []

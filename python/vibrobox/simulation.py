@@ -402,7 +402,7 @@ class Simulation:
             result = self._result(partial=self.time < end)
             result.stopped_by = stop.signal if result.partial else None
             if path is not None:
-                result.checkpoint = self._try_checkpoint(path, reported)
+                result.checkpoint = self._try_checkpoint(path, reported, last=True)
         return result
 
     # ----- internals ---------------------------------------------------------------------
@@ -416,15 +416,17 @@ class Simulation:
         self._retune_chunk(self._engine_events() - before, _time.perf_counter() - start)
         return done
 
-    def _try_checkpoint(self, path: Path, reported: set[str]) -> Path | None:
+    def _try_checkpoint(self, path: Path, reported: set[str], *,
+                        last: bool = False) -> Path | None:
         """Write the checkpoint; on failure warn (once per distinct error) and go on."""
         try:
             return self.save_checkpoint(path)
         except OSError as exc:
-            message = f"could not write the checkpoint '{path}': {exc}; the run goes on"
-            if message not in reported:
-                reported.add(message)
-                warnings.warn(message, CheckpointWarning, stacklevel=3)
+            if str(exc) not in reported:
+                reported.add(str(exc))
+                warnings.warn(f"could not write the checkpoint '{path}': {exc}"
+                              + ("" if last else "; the run goes on"),
+                              CheckpointWarning, stacklevel=3)
             return None
 
     def _engine_events(self) -> int:
