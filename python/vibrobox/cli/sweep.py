@@ -20,7 +20,7 @@ from vibrobox.cli.common import (
     fail,
 )
 from vibrobox.cli.progress import sweep_progress
-from vibrobox.errors import ConfigError
+from vibrobox.errors import ConfigError, OutputExistsError
 
 __all__ = ["sweep"]
 
@@ -32,10 +32,17 @@ def _say(message: str) -> None:
 def sweep(
     sweep_file: Annotated[Path, typer.Argument(help="Sweep file (TOML): base config and grid.")],
     out: Annotated[
-        Path, typer.Option("--out", "-o", help="Sweep directory (created; reused on a rerun).")
+        Path, typer.Option("--out", "-o", help="Sweep directory (created; reused on a rerun "
+                                               "of the same sweep or a grown one).")
     ] = ...,  # type: ignore[assignment]
     scheduler: SchedulerOption = None,
     workers: WorkersOption = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Run even if DIR holds another sweep or other "
+                                           "files: its sweep.toml and results tables are "
+                                           "replaced, nothing else is removed, and the finished "
+                                           "points this sweep shares are not run again.")
+    ] = False,
     dry_run: Annotated[
         bool, typer.Option("--dry-run", help="List the points and their state; run nothing.")
     ] = False,
@@ -51,8 +58,10 @@ def sweep(
         points = spec.points()
     except ConfigError as exc:
         raise fail(str(exc), EXIT_USAGE) from None
-    if out.exists() and not out.is_dir():
-        raise fail(f"output path '{out}' exists and is not a directory", EXIT_USAGE)
+    try:
+        sw.check_sweep_dir(out, spec, points, force=force)
+    except (OutputExistsError, NotADirectoryError) as exc:
+        raise fail(str(exc), EXIT_USAGE) from None
     if dry_run:
         table = Table(title=f"sweep {spec.name}: {len(points)} points")
         table.add_column("id")
@@ -67,17 +76,19 @@ def sweep(
     try:
         with sweep_progress(quiet, spec.name) as progress:
             report, _ = sw.run_sweep(spec, out, scheduler=scheduler, workers=workers,
-                                     progress=progress, log=_say)
+                                     progress=progress, force=force, log=_say)
+    except (OutputExistsError, NotADirectoryError) as exc:
+        raise fail(str(exc), EXIT_USAGE) from None
     except OSError as exc:
         raise fail(f"sweep failed: {exc}", EXIT_ENGINE) from None
+    for pid, message in report.errors.items():
+        ERR.print(Text(f"failed {pid}: ", style="red") + Text(message), soft_wrap=True)
     if not quiet:
         damaged = f", {report.damaged} damaged and run again" if report.damaged else ""
         OUT.print(f"{report.total} points: {report.skipped} already done, {report.done} run, "
                   f"{report.failed} failed{damaged}; wall {report.wall_seconds:.1f} s, "
                   f"CPU {report.cpu_seconds:.1f} s; results in {out / sw.RESULTS_PARQUET}",
                   soft_wrap=True)
-    for pid, message in report.errors.items():
-        ERR.print(Text(f"failed {pid}: ", style="red") + Text(message), soft_wrap=True)
     if report.interrupted:
         raise typer.Exit(EXIT_INTERRUPTED)
     if report.failed:

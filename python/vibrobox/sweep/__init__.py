@@ -22,12 +22,15 @@ How it works:
   holding the error; the sweep goes on. Every point directory ends with a ``manifest.json``
   (sizes and sha256 of its files, written last); a rerun skips the points whose files verify
   and runs the failed, damaged and missing ones again.
+- :mod:`~vibrobox.sweep.outdir`: a sweep writes only into a new or empty directory, or one that
+  holds the same sweep (same base config, no point dropped), unless forced.
 - :mod:`~vibrobox.sweep.table`: :func:`collect` turns the point directories into one table (one
   row per point: parameters, every summary value with its error, timings), written as
   ``results.parquet`` and ``results.csv``; :func:`load_sweep` reads it back.
 """
 
 from vibrobox.sweep.identity import point_id, statepoint
+from vibrobox.sweep.outdir import check_sweep_dir
 from vibrobox.sweep.run import (
     MAX_ATTEMPTS,
     LogHook,
@@ -81,6 +84,7 @@ __all__ = [
     "SweepProgress",
     "SweepReport",
     "SweepSpec",
+    "check_sweep_dir",
     "collect",
     "estimated_cost",
     "load_sweep",

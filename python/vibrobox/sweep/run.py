@@ -25,6 +25,7 @@ from typing import Any
 
 from vibrobox.config import Config
 from vibrobox.io.atomic import write_text
+from vibrobox.sweep.outdir import check_sweep_dir
 from vibrobox.sweep.spec import SweepPoint, SweepSpec
 from vibrobox.sweep.store import POINTS, SWEEP_FILE, PointState, point_state, write_point
 from vibrobox.sweep.table import collect, write_table
@@ -317,16 +318,31 @@ def _running(client: Any, keys: set[str]) -> int:
 
 def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client: Any = None,
               scheduler: str | None = None, workers: int | None = None,
-              progress: ProgressHook | None = None,
+              progress: ProgressHook | None = None, force: bool = False,
               log: LogHook | None = None) -> tuple[SweepReport, Any]:
     """Run a whole sweep into ``out_dir``: ``sweep.toml`` (the sweep, base inlined),
     ``points/<id>/`` per point, ``results.parquet`` and ``results.csv``.
 
+    ``out_dir`` must be missing or empty, or hold the same sweep (the same base config, and
+    every point it holds is a point of ``spec``: a rerun, or a grown grid); see
+    :mod:`vibrobox.sweep.outdir`. With ``force``, a directory holding anything else is taken
+    over: its ``sweep.toml`` and results tables are replaced, nothing else is removed, and the
+    finished points ``spec`` shares with it are not run again.
+
     Returns:
         the :class:`SweepReport` and the results DataFrame (as :func:`load_sweep` reads it).
+
+    Raises:
+        OutputExistsError: ``out_dir`` holds another sweep or other files, and ``force`` is
+            false (nothing is written).
+        NotADirectoryError: ``out_dir`` is a file.
     """
+    say = log or _log.info
     out = Path(out_dir)
     points = spec.points()
+    note = check_sweep_dir(out, spec, points, force=force)
+    if note:
+        say(note)
     write_text(out / SWEEP_FILE, spec.to_toml())
     report = SweepReport(total=len(points))
     try:
