@@ -1,7 +1,8 @@
 """The ``vibrobox`` command line.
 
 ``vibrobox run [CONFIG.toml] --out DIR [--set section.key=value ...]`` runs one simulation and
-writes its results into DIR; ``vibrobox sweep SWEEP.toml --out DIR`` runs a parameter sweep on
+writes its results into DIR; ``vibrobox config [CONFIG.toml] [--set ...]`` prints the resolved
+config; ``vibrobox sweep SWEEP.toml --out DIR`` runs a parameter sweep on
 dask.distributed; ``vibrobox reproduce TARGET --out DIR`` reproduces a figure or study of
 McNamara & Falcon (2005); ``vibrobox bench`` times the engine. Exit codes: 0 success, 1 engine
 failure (for a sweep: some point failed), 2 invalid config or command line (or an output

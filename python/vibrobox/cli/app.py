@@ -8,7 +8,8 @@ import typer
 
 from vibrobox._version import __version__
 from vibrobox.cli.bench import bench
-from vibrobox.cli.common import OUT
+from vibrobox.cli.common import OUT, Command, Group, unwrap
+from vibrobox.cli.config import config
 from vibrobox.cli.reproduce import reproduce
 from vibrobox.cli.run import run
 from vibrobox.cli.sweep import sweep
@@ -17,6 +18,7 @@ __all__ = ["app", "main"]
 
 app = typer.Typer(
     name="vibrobox",
+    cls=Group,
     help="Event-driven simulation of inelastic hard disks in a box shaken by a piston.",
     add_completion=False,
     no_args_is_help=True,
@@ -41,8 +43,8 @@ def _root(
 
 
 app.callback()(_root)
-for _command in (run, bench, sweep, reproduce):
-    app.command()(_command)
+for _command in (run, config, bench, sweep, reproduce):
+    app.command(cls=Command, help=unwrap(_command.__doc__))(_command)
 
 
 def main() -> None:

@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from vibrobox._version import __version__
+from vibrobox.bench import CASES as BENCH_CASES
 from vibrobox.cli.common import ERR, EXIT_ENGINE, EXIT_USAGE, OUT, fail
 from vibrobox.errors import EngineError
 
@@ -23,18 +24,19 @@ def bench(
     ] = False,
     case: Annotated[
         list[str] | None,
-        typer.Option("--case", help="Run only this case (repeatable).", show_default=False),
+        typer.Option("--case", metavar="CASE", show_default=False,
+                     help=f"Run only this case (repeatable): {', '.join(BENCH_CASES)}."),
     ] = None,
 ) -> None:
     """Time the engine: elastic-periodic (10 000 elastic disks) and paper-bed (n = 4, r(v))."""
     from vibrobox import bench as cases
 
+    names = case or list(cases.CASES)
+    unknown = [n for n in names if n not in cases.CASES]
+    if unknown:
+        raise fail(f"--case {', '.join(unknown)}: no such bench case; the cases are "
+                   f"{', '.join(cases.CASES)}", EXIT_USAGE)
     try:
-        names = case or list(cases.CASES)
-        unknown = [n for n in names if n not in cases.CASES]
-        if unknown:
-            raise fail(f"unknown bench case {', '.join(unknown)} "
-                        f"(known: {', '.join(cases.CASES)})", EXIT_USAGE)
         results = []
         for name in names:
             if not as_json:

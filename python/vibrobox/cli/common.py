@@ -3,17 +3,20 @@ message, and the options that say where sweep points run."""
 
 from __future__ import annotations
 
+import inspect
 from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.text import Text
+from typer.core import TyperArgument, TyperCommand, TyperGroup, TyperOption
 
 from vibrobox._compat import tomllib
 from vibrobox.errors import ConfigError
 
-__all__ = ["ERR", "EXIT_ENGINE", "EXIT_INTERRUPTED", "EXIT_USAGE", "OUT", "SchedulerOption",
-           "WorkersOption", "fail", "hms", "overrides", "parse_set"]
+__all__ = ["ERR", "EXIT_ENGINE", "EXIT_INTERRUPTED", "EXIT_USAGE", "OUT", "Command", "Group",
+           "SchedulerOption", "SetOption", "WorkersOption", "fail", "hms", "overrides",
+           "parse_set", "unwrap"]
 
 EXIT_ENGINE = 1
 EXIT_USAGE = 2
@@ -61,6 +64,14 @@ def fail(message: str, code: int) -> typer.Exit:
     return typer.Exit(code)
 
 
+#: ``--set KEY=VALUE``, repeatable: overrides of config keys (``run`` and ``config``).
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option("--set", "-s", metavar="KEY=VALUE",
+                 help="Override a config key: section.key=value (the value is read as TOML; a "
+                      "bare word is a string). Repeatable.", show_default=False),
+]
+
 #: Where the points of `sweep` and `reproduce` run.
 SchedulerOption = Annotated[
     str | None,
@@ -79,3 +90,49 @@ def hms(seconds: float) -> str:
     """``H:MM:SS``."""
     seconds = round(seconds)
     return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
+
+
+def unwrap(doc: str | None) -> str:
+    """A docstring as help text: each paragraph on one line (typer keeps the line breaks of
+    every paragraph but the first, so the help would break mid-sentence), paragraphs apart."""
+    paragraphs = inspect.cleandoc(doc or "").split("\n\n")
+    return "\n\n".join(" ".join(line.strip() for line in p.splitlines()) for p in paragraphs)
+
+
+def _plain(params: list[Any]) -> list[Any]:
+    """Flags show no value type (typer writes ``--quiet <bool>``); arguments show their name in
+    capitals (``SWEEP_FILE``, ``TARGETS...``)."""
+    for p in params:
+        if isinstance(p, TyperOption) and p.is_flag and p.metavar is None:
+            p.metavar = ""
+        elif isinstance(p, TyperArgument) and p.metavar is None and p.name:
+            p.metavar = p.name.upper() + ("..." if p.nargs != 1 else "")
+    return params
+
+
+def _usage(params: list[Any], options_metavar: str | None) -> list[str]:
+    """The usage line: ``[OPTIONS] SWEEP_FILE``, optional arguments in brackets (typer writes
+    required ones in braces, ``{sweep_file}``)."""
+    pieces = [options_metavar] if options_metavar else []
+    for p in params:
+        if isinstance(p, TyperArgument):
+            name = p.metavar or (p.name or "").upper()
+            pieces.append(name if p.required else f"[{name}]")
+    return pieces
+
+
+class Command(TyperCommand):
+    """A command whose help shows plain flags and capitalised arguments (see :func:`_plain`)."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        return _plain(super().get_params(ctx))
+
+    def collect_usage_pieces(self, ctx: Any) -> list[str]:
+        return _usage(self.get_params(ctx), self.options_metavar)
+
+
+class Group(TyperGroup):
+    """The root group, with the same help conventions as :class:`Command`."""
+
+    def get_params(self, ctx: Any) -> list[Any]:
+        return _plain(super().get_params(ctx))

@@ -35,6 +35,7 @@ from vibrobox.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_USAGE,
     OUT,
+    SetOption,
     fail,
     overrides,
 )
@@ -66,12 +67,7 @@ def run(
                                          "--dry-run.",
                      show_default=False),
     ] = None,
-    set_: Annotated[
-        list[str] | None,
-        typer.Option("--set", "-s", help="Override a config key: section.key=value (the value "
-                                         "is read as TOML; a bare word is a string). Repeatable.",
-                     show_default=False),
-    ] = None,
+    set_: SetOption = None,
     force: Annotated[
         bool, typer.Option("--force", help="Replace a non-empty output directory, once the new "
                                            "results are complete (it is left untouched until "
