@@ -1,9 +1,19 @@
 """The config format's version, its limits and its defaults, shared by the schema, the
-resolution and the messages."""
+resolution and the messages.
+
+Every numeric bound the engine also enforces is read from the engine itself
+(``vibrobox._core.limits()``, crates/vibrobox-core/src/config.rs ``LIMITS``), once, at import,
+so the Python validation and the engine's can never disagree: :data:`ENGINE_LIMITS`,
+:func:`engine_bound` for the schema's fields, and :data:`MAX_AREA_FRACTION`,
+:data:`MAX_PARTICLES`, :data:`MAX_SAMPLES` for the resolution's cross-checks.
+"""
 
 from __future__ import annotations
 
+import math
 from typing import Literal
+
+from vibrobox import _core
 
 __all__ = [
     "CONFIG_VERSION",
@@ -12,27 +22,48 @@ __all__ = [
     "DEFAULT_MEASURE_PERIODS",
     "DEFAULT_SAMPLES_PER_PERIOD",
     "DEFAULT_WARMUP_PERIODS",
+    "ENGINE_LIMITS",
     "EXCLUSIVE",
     "MAX_AREA_FRACTION",
     "MAX_PARTICLES",
     "MAX_SAMPLES",
     "BoundaryKind",
     "LawName",
+    "engine_bound",
 ]
 
 #: The only configuration format version this vibrobox reads.
 CONFIG_VERSION = 1
 
-#: Upper bound on the area fraction of the disks in the box at rest (between the piston's lowest
-#: position and the lid). Random close packing of disks is about 0.82 and the hexagonal crystal
-#: 0.907; beyond this bound the initial placement could not find room for the disks.
-MAX_AREA_FRACTION = 0.8
+#: The engine's bounds, by engine config field (see :mod:`vibrobox.config.engine_keys` for the
+#: user's keys): ``{"min", "min_inclusive", "max", "max_inclusive", "unit"}``.
+ENGINE_LIMITS = _core.limits()
+
+#: Upper bound (exclusive) on the area fraction of the disks in the box at rest (between the
+#: piston's lowest position and the lid). Random close packing of disks is about 0.82 and the
+#: hexagonal crystal 0.907; beyond this bound the initial placement could not find room.
+MAX_AREA_FRACTION: float = ENGINE_LIMITS["area_fraction"]["max"]
 
 #: Upper bound on the number of samples over a run (the engine keeps every one in memory).
-MAX_SAMPLES = 5e8
+MAX_SAMPLES: float = ENGINE_LIMITS["samples"]["max"]
 
 #: Upper bound on the number of disks.
-MAX_PARTICLES = 200_000_000
+MAX_PARTICLES: int = int(ENGINE_LIMITS["particles"]["max"])
+
+
+def engine_bound(field: str, *, lower: bool = True, upper: bool = True,
+                 integer: bool = False) -> dict[str, float]:
+    """The engine's bound of ``field`` as pydantic's ``gt``/``ge``/``lt``/``le`` (only the finite
+    ends; ``lower=False`` or ``upper=False`` leaves that end to the caller; ``integer`` gives
+    the ends as ints, for an integer field)."""
+    b = ENGINE_LIMITS[field]
+    out: dict[str, float] = {}
+    if lower and math.isfinite(b["min"]):
+        out["ge" if b["min_inclusive"] else "gt"] = int(b["min"]) if integer else b["min"]
+    if upper and math.isfinite(b["max"]):
+        out["le" if b["max_inclusive"] else "lt"] = int(b["max"]) if integer else b["max"]
+    return out
+
 
 BoundaryKind = Literal["piston-lid", "walls", "periodic"]
 LawName = Literal["mcnamara-falcon", "constant"]

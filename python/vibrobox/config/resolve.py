@@ -260,7 +260,8 @@ def _area_fraction(cfg: Config, disks: _Disks, height: float, amplitude: float) 
     """The area fraction at rest, checked against :data:`MAX_AREA_FRACTION`."""
     s = cfg.system
     region = s.width * (height + amplitude)
-    area_fraction = disks.particles * math.pi * s.diameter**2 / 4 / region
+    # The engine's expression, operation for operation, so the two agree at the bound itself.
+    area_fraction = disks.particles * math.pi * 0.25 * s.diameter * s.diameter / region
     if not area_fraction < MAX_AREA_FRACTION:
         raise problem(disks.key, disks.value,
                       f"{disks.particles} disks would cover an area fraction "

@@ -24,9 +24,9 @@ from vibrobox.config.limits import (
     DEFAULT_MEASURE_PERIODS,
     DEFAULT_SAMPLES_PER_PERIOD,
     DEFAULT_WARMUP_PERIODS,
-    MAX_PARTICLES,
     BoundaryKind,
     LawName,
+    engine_bound,
 )
 from vibrobox.config.messages import allowed_text, config_error, fmt_num
 from vibrobox.config.overrides import plain, set_dotted
@@ -62,11 +62,11 @@ class SystemConfig(_Table):
     """``[system]``: the disks and the box width."""
 
     layers: float | None = _num(None, "number of layers n = N d / L (default 2.0)", gt=0)
-    particles: int | None = _num(None, "number of disks N (exclusive with layers)", ge=1,
-                                  le=MAX_PARTICLES)
-    diameter: float = _num(0.002, "disk diameter d [m]", gt=0)
-    mass: float = _num(3e-5, "disk mass m [kg]", gt=0)
-    width: float = _num(0.20, "box width L, periodic in x [m]", gt=0)
+    particles: int | None = _num(None, "number of disks N (exclusive with layers)",
+                                  **engine_bound("particles", integer=True))
+    diameter: float = _num(0.002, "disk diameter d [m]", **engine_bound("diameter"))
+    mass: float = _num(3e-5, "disk mass m [kg]", **engine_bound("mass"))
+    width: float = _num(0.20, "box width L, periodic in x [m]", **engine_bound("width"))
     gravity: float = Field(9.8, description="gravitational acceleration along -z [m/s^2]")
 
 
@@ -75,14 +75,15 @@ class BoundaryConfig(_Table):
 
     z: BoundaryKind = Field("piston-lid", description="piston-lid, walls or periodic")
     lid_gap: float | None = Field(None, description="h - h0 [m] (default 0.015)")
-    height: float | None = _num(None, "lid height h, or box height [m]", gt=0)
+    height: float | None = _num(None, "lid height h, or box height [m]",
+                                **engine_bound("height"))
 
 
 class PistonConfig(_Table):
     """``[piston]``: the vibrating floor (piston-lid boundary only)."""
 
-    amplitude: float = _num(0.025, "peak-to-peak amplitude A [m]", ge=0)
-    frequency: float = _num(20.0, "frequency f [Hz]", ge=0)
+    amplitude: float = _num(0.025, "peak-to-peak amplitude A [m]", **engine_bound("amplitude"))
+    frequency: float = _num(20.0, "frequency f [Hz]", **engine_bound("frequency"))
     waveform: Literal["two-parabola"] = Field("two-parabola", description="piston motion")
 
 
@@ -90,22 +91,27 @@ class LawOverride(_Table):
     """``[collisions.piston]`` / ``[collisions.lid]``: any key given replaces the pair value."""
 
     law: LawName | None = Field(None, description="restitution law")
-    r0: float | None = _num(None, "r(v0) of the McNamara-Falcon law", gt=0, le=1)
-    v0: float | None = _num(None, "crossover speed v0 of the McNamara-Falcon law [m/s]", gt=0)
-    restitution: float | None = _num(None, "constant restitution", gt=0, le=1)
-    tangential_restitution: float | None = _num(None, "tangential restitution", ge=-1, le=1)
+    r0: float | None = _num(None, "r(v0) of the McNamara-Falcon law", **engine_bound("r0"))
+    v0: float | None = _num(None, "crossover speed v0 of the McNamara-Falcon law [m/s]",
+                            **engine_bound("v0"))
+    restitution: float | None = _num(None, "constant restitution", **engine_bound("restitution"))
+    tangential_restitution: float | None = _num(
+        None, "tangential restitution", **engine_bound("pair_tangential_restitution"))
 
 
 class CollisionsConfig(_Table):
     """``[collisions]``: the restitution laws and the TC model."""
 
     law: LawName = Field("mcnamara-falcon", description="mcnamara-falcon or constant")
-    r0: float = _num(0.95, "r(v0) of the McNamara-Falcon law", gt=0, le=1)
-    v0: float = _num(0.3, "crossover speed v0 of the McNamara-Falcon law [m/s]", gt=0)
-    restitution: float = _num(0.95, "restitution when law = constant", gt=0, le=1)
+    r0: float = _num(0.95, "r(v0) of the McNamara-Falcon law", **engine_bound("r0"))
+    v0: float = _num(0.3, "crossover speed v0 of the McNamara-Falcon law [m/s]",
+                     **engine_bound("v0"))
+    restitution: float = _num(0.95, "restitution when law = constant",
+                              **engine_bound("restitution"))
     tangential_restitution: float = _num(-1.0, "tangential restitution r_t (-1: smooth)",
-                                         ge=-1, le=1)
-    contact_time: float = _num(1e-5, "TC model contact time t_c [s] (0 disables)", ge=0)
+                                         **engine_bound("pair_tangential_restitution"))
+    contact_time: float = _num(1e-5, "TC model contact time t_c [s] (0 disables)",
+                               **engine_bound("contact_time"))
     piston: LawOverride = Field(default_factory=LawOverride)
     lid: LawOverride = Field(default_factory=LawOverride)
 
@@ -113,25 +119,34 @@ class CollisionsConfig(_Table):
 class InitialConfig(_Table):
     """``[initial]``: the starting state."""
 
-    speed: float = _num(0.5, "initial speed of every disk, random directions [m/s]", ge=0)
+    speed: float = _num(0.5, "initial speed of every disk, random directions [m/s]",
+                        **engine_bound("initial_speed"))
 
 
 class RunConfig(_Table):
     """``[run]``: how long to run and how often to sample."""
 
+    # A length in periods has the bounds of the same length in seconds.
     warmup_periods: float | None = _num(None, "warm-up length in piston periods (default 50)",
-                                        ge=0)
-    warmup_seconds: float | None = _num(None, "warm-up length [s]", ge=0)
+                                        **engine_bound("warmup_seconds"))
+    warmup_seconds: float | None = _num(None, "warm-up length [s]",
+                                        **engine_bound("warmup_seconds"))
     measure_periods: float | None = _num(None, "measurement length in periods (default 200)",
-                                         gt=0)
-    measure_seconds: float | None = _num(None, "measurement length [s]", gt=0)
+                                         **engine_bound("measure_seconds"))
+    measure_seconds: float | None = _num(None, "measurement length [s]",
+                                         **engine_bound("measure_seconds"))
+    # The samples per period are the engine's phase bins (0 there means none; here at least 1).
     samples_per_period: int | None = _num(None, "samples per piston period (default 32)", ge=1,
-                                           le=10_000)
-    sample_interval: float | None = _num(None, "time between samples [s]", gt=0)
-    blocks: int = _num(20, "blocks for the standard errors", ge=2, le=10_000)
+                                           **engine_bound("phase_bins", lower=False,
+                                                          integer=True))
+    sample_interval: float | None = _num(None, "time between samples [s]",
+                                         **engine_bound("sample_interval"))
+    blocks: int = _num(20, "blocks for the standard errors",
+                       **engine_bound("blocks", integer=True))
     watchdog_events: int = _num(1_000_000, "watchdog: max events within watchdog_seconds",
-                                ge=1000)
-    watchdog_seconds: float = _num(1e-9, "watchdog: simulated time window [s]", gt=0)
+                                **engine_bound("watchdog_events", integer=True))
+    watchdog_seconds: float = _num(1e-9, "watchdog: simulated time window [s]",
+                                   **engine_bound("watchdog_seconds"))
 
 
 class OutputConfig(_Table):
@@ -140,7 +155,8 @@ class OutputConfig(_Table):
     snapshots: int = _num(0, "number of snapshots over the measurement", ge=0)
     snapshot_format: Literal["binary", "ascii"] = Field(
         "binary", description="VTK encoding of the snapshots: binary or ascii")
-    profile_bins: int = _num(50, "height bins of the profiles", ge=1, le=100_000)
+    profile_bins: int = _num(50, "height bins of the profiles",
+                             **engine_bound("profile_bins", integer=True))
 
 
 #: The model of each table, by its dotted path, for error messages and overrides.
