@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 from typing import Annotated
 
@@ -23,6 +24,20 @@ from vibrobox.cli.progress import sweep_progress
 from vibrobox.errors import ConfigError, OutputExistsError
 
 __all__ = ["sweep"]
+
+
+def _continue_command(sweep_file: Path, out: Path, scheduler: str | None, workers: int | None,
+                      quiet: bool) -> str:
+    """The command that continues an interrupted sweep (``--force`` is not needed again: the
+    directory now holds this sweep)."""
+    words = ["vibrobox", "sweep", str(sweep_file), "--out", str(out)]
+    if scheduler:
+        words += ["--scheduler", scheduler]
+    if workers:
+        words += ["--workers", str(workers)]
+    if quiet:
+        words.append("--quiet")
+    return shlex.join(words)
 
 
 def _say(message: str) -> None:
@@ -50,7 +65,8 @@ def sweep(
 ) -> None:
     """Run a parameter sweep on dask.distributed: one directory per point under DIR/points,
     then DIR/results.parquet and DIR/results.csv. A rerun skips the finished points and runs
-    the failed, damaged and missing ones."""
+    the failed, damaged and missing ones. Ctrl-C stops it and prints the command that
+    continues it."""
     from vibrobox import sweep as sw
 
     try:
@@ -73,6 +89,7 @@ def sweep(
                           sw.point_status(out / sw.POINTS, p.id))
         OUT.print(table)
         return
+    again = _continue_command(sweep_file, out, scheduler, workers, quiet)
     try:
         with sweep_progress(quiet, spec.name) as progress:
             report, _ = sw.run_sweep(spec, out, scheduler=scheduler, workers=workers,
@@ -81,15 +98,24 @@ def sweep(
         raise fail(str(exc), EXIT_USAGE) from None
     except OSError as exc:
         raise fail(f"sweep failed: {exc}", EXIT_ENGINE) from None
+    except KeyboardInterrupt:
+        # Only when Ctrl-C came where the sweep could not take it as a flag.
+        done = sum(sw.point_status(out / sw.POINTS, p.id) == "done" for p in points)
+        ERR.print(Text(f"interrupted: {done} of {len(points)} points done; continue with: "
+                       f"{again}"), soft_wrap=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
     for pid, message in report.errors.items():
         ERR.print(Text(f"failed {pid}: ", style="red") + Text(message), soft_wrap=True)
+    if report.interrupted:
+        failed = f" ({report.failed} failed)" if report.failed else ""
+        ERR.print(Text(f"interrupted: {report.finished} of {report.total} points done{failed}; "
+                       f"continue with: {again}"), soft_wrap=True)
+        raise typer.Exit(EXIT_INTERRUPTED)
     if not quiet:
         damaged = f", {report.damaged} damaged and run again" if report.damaged else ""
         OUT.print(f"{report.total} points: {report.skipped} already done, {report.done} run, "
                   f"{report.failed} failed{damaged}; wall {report.wall_seconds:.1f} s, "
                   f"CPU {report.cpu_seconds:.1f} s; results in {out / sw.RESULTS_PARQUET}",
                   soft_wrap=True)
-    if report.interrupted:
-        raise typer.Exit(EXIT_INTERRUPTED)
     if report.failed:
         raise typer.Exit(EXIT_ENGINE)

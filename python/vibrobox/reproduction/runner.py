@@ -177,6 +177,8 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
                     todo = list(points.values())
                     report = run_points(todo, points_dir, client=client_for(todo),
                                         progress=hook)
+                    if report.interrupted:  # Ctrl-C: run_points stops and returns
+                        raise KeyboardInterrupt
             tables = {}
             for spec in specs:
                 table = collect(spec.points(), points_dir)

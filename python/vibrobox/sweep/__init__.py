@@ -24,11 +24,14 @@ How it works:
   and runs the failed, damaged and missing ones again.
 - :mod:`~vibrobox.sweep.outdir`: a sweep writes only into a new or empty directory, or one that
   holds the same sweep (same base config, no point dropped), unless forced.
+- :mod:`~vibrobox.sweep.cluster`: the LocalCluster's workers do not re-run the user's script and
+  ignore Ctrl-C; the sweep stops them itself.
 - :mod:`~vibrobox.sweep.table`: :func:`collect` turns the point directories into one table (one
   row per point: parameters, every summary value with its error, timings), written as
   ``results.parquet`` and ``results.csv``; :func:`load_sweep` reads it back.
 """
 
+from vibrobox.sweep.cluster import open_client
 from vibrobox.sweep.identity import point_id, statepoint
 from vibrobox.sweep.outdir import check_sweep_dir
 from vibrobox.sweep.run import (
@@ -38,7 +41,6 @@ from vibrobox.sweep.run import (
     SweepProgress,
     SweepReport,
     estimated_cost,
-    open_client,
     run_points,
     run_sweep,
 )

@@ -7,7 +7,12 @@ back (or the error, as data); the client writes the point directories
 (:mod:`vibrobox.sweep.store`), so the workers need no shared file system. A point that raises
 (or whose worker dies) is tried once more, then recorded as failed; the sweep goes on. A rerun
 skips finished points (those whose files verify, :mod:`vibrobox.sweep.store`) and runs the
-failed, damaged and missing ones again."""
+failed, damaged and missing ones again.
+
+Ctrl-C (SIGINT) does not raise inside dask or inside a half-written point: while a sweep runs
+it only sets a flag, which the sweep checks between events (every ``poll_seconds`` at most);
+the sweep then cancels the points not finished, closes the cluster it started (dask's loggers
+silenced), writes the table, and returns with ``interrupted = True``."""
 
 from __future__ import annotations
 
@@ -15,16 +20,19 @@ import asyncio
 import contextlib
 import logging
 import os
+import signal
 import socket
+import threading
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from vibrobox.config import Config
 from vibrobox.io.atomic import write_text
+from vibrobox.sweep.cluster import open_client, quiet_dask
 from vibrobox.sweep.outdir import check_sweep_dir
 from vibrobox.sweep.spec import SweepPoint, SweepSpec
 from vibrobox.sweep.store import POINTS, SWEEP_FILE, PointState, point_state, write_point
@@ -141,37 +149,40 @@ ProgressHook = Callable[[SweepProgress], None]
 LogHook = Callable[[str], None]
 
 
+class _Interrupt:
+    """Ctrl-C as a flag while a sweep runs (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        self.requested = True
+
+
+_active: list[_Interrupt] = []
+
+
 @contextlib.contextmanager
-def open_client(scheduler: str | None = None, workers: int | None = None):
-    """A dask.distributed Client: to the scheduler at ``scheduler`` (an address such as
-    ``tcp://host:8786``, or the path of a scheduler file written by ``dask scheduler
-    --scheduler-file``), or else to a new LocalCluster of ``workers`` single-threaded worker
-    processes (default: one per core). The cluster is closed on exit."""
-    import logging
-
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        if Path(scheduler).is_file():
-            client = Client(scheduler_file=scheduler)
-        else:
-            client = Client(scheduler)
-        try:
-            yield client
-        finally:
-            client.close()
+def _interrupt_flag() -> Iterator[_Interrupt]:
+    """The flag SIGINT sets while the block runs (in the main thread; the same flag for nested
+    blocks). Where Python cannot take the signal (another thread) or SIGINT is ignored, the flag
+    is never set and Ctrl-C behaves as it did."""
+    if _active:
+        yield _active[-1]
         return
-    n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", silence_logs=logging.ERROR)
+    flag = _Interrupt()
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        current = signal.getsignal(signal.SIGINT)
+        if current is not signal.SIG_IGN:
+            previous = signal.signal(signal.SIGINT, flag)
+    _active.append(flag)
     try:
-        client = Client(cluster)
-        try:
-            yield client
-        finally:
-            client.close()
+        yield flag
     finally:
-        cluster.close()
+        _active.pop()
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
 def _failure_payload(exc: BaseException) -> dict[str, Any]:
@@ -206,32 +217,40 @@ def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *, client: 
     points_dir.mkdir(parents=True, exist_ok=True)
     state = SweepProgress(total=len(points))
     report = SweepReport(total=len(points))
-    todo = []
-    for point in points:
-        found = point_state(points_dir, point.id)
-        report.states[point.id] = found
-        if found.status == "done":
-            state.skipped += 1
-            continue
-        if found.status == "damaged":
-            report.damaged += 1
-            report.damaged_points[point.id] = found.reason
-            say(f"point {point.id} is damaged ({found.reason}); running it again")
-        todo.append(point)
-    report.skipped = state.skipped
-    state.damaged = report.damaged
-    state.cost_total = sum(estimated_cost(p.config) for p in todo)
-    if progress:
-        progress(state)
-    if not todo:
-        return report
     wall0 = time.perf_counter()
-    if client is None:
-        with open_client(scheduler, workers) as own:
-            _execute(todo, points_dir, own, state, report, progress, poll_seconds)
-    else:
-        _execute(todo, points_dir, client, state, report, progress, poll_seconds)
-    report.wall_seconds = time.perf_counter() - wall0
+    with _interrupt_flag() as interrupt:
+        todo = []
+        for point in points:
+            if interrupt.requested:
+                report.interrupted = True
+                return report
+            found = point_state(points_dir, point.id)
+            report.states[point.id] = found
+            if found.status == "done":
+                state.skipped += 1
+                continue
+            if found.status == "damaged":
+                report.damaged += 1
+                report.damaged_points[point.id] = found.reason
+                say(f"point {point.id} is damaged ({found.reason}); running it again")
+            todo.append(point)
+        report.skipped = state.skipped
+        state.damaged = report.damaged
+        state.cost_total = sum(estimated_cost(p.config) for p in todo)
+        if progress:
+            progress(state)
+        if not todo:
+            return report
+        with quiet_dask() as quiet, contextlib.ExitStack() as stack:
+            if client is None:
+                client = stack.enter_context(open_client(scheduler, workers))
+            if not interrupt.requested:
+                _execute(todo, points_dir, client, state, report, progress, poll_seconds,
+                         interrupt)
+            if interrupt.requested:
+                report.interrupted = True
+                quiet.activate()  # for the cancelling and the closing of the cluster
+        report.wall_seconds = time.perf_counter() - wall0
     return report
 
 
@@ -240,7 +259,8 @@ MAX_ATTEMPTS = 2
 
 
 def _execute(todo: Sequence[SweepPoint], points_dir: Path, client: Any, state: SweepProgress,
-             report: SweepReport, progress: ProgressHook | None, poll_seconds: float) -> None:
+             report: SweepReport, progress: ProgressHook | None, poll_seconds: float,
+             interrupt: _Interrupt) -> None:
     from distributed import wait
 
     # Longest first, so that one long point does not finish alone at the end.
@@ -261,7 +281,7 @@ def _execute(todo: Sequence[SweepPoint], points_dir: Path, client: Any, state: S
         submit(point, len(order) - rank)
     state.started = time.perf_counter()
     try:
-        while pending:
+        while pending and not interrupt.requested:
             try:
                 finished, pending = wait(pending, timeout=poll_seconds,
                                          return_when="FIRST_COMPLETED")
@@ -301,10 +321,13 @@ def _execute(todo: Sequence[SweepPoint], points_dir: Path, client: Any, state: S
             if progress:
                 progress(state)
     except KeyboardInterrupt:
-        report.interrupted = True
-        client.cancel(list(pending))
+        # SIGINT as an exception: the flag could not be installed (not the main thread).
+        interrupt.requested = True
     finally:
         state.running = 0
+    if interrupt.requested and pending:
+        with contextlib.suppress(Exception):
+            client.cancel(list(pending))
 
 
 def _running(client: Any, keys: set[str]) -> int:
@@ -343,12 +366,13 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client: Any = None,
     note = check_sweep_dir(out, spec, points, force=force)
     if note:
         say(note)
-    write_text(out / SWEEP_FILE, spec.to_toml())
-    report = SweepReport(total=len(points))
-    try:
-        report = run_points(points, out / POINTS, client=client, scheduler=scheduler,
-                            workers=workers, progress=progress, log=log)
-    finally:
-        table = collect(points, out / POINTS, report.states)
-        write_table(table, out)
+    with _interrupt_flag():
+        write_text(out / SWEEP_FILE, spec.to_toml())
+        report = SweepReport(total=len(points))
+        try:
+            report = run_points(points, out / POINTS, client=client, scheduler=scheduler,
+                                workers=workers, progress=progress, log=log)
+        finally:
+            table = collect(points, out / POINTS, report.states)
+            write_table(table, out)
     return report, table

@@ -1,0 +1,93 @@
+"""Ctrl-C on `vibrobox sweep`: a real process with its real LocalCluster worker processes, sent
+a real SIGINT mid-sweep, both as a terminal sends it (to every process of the foreground job,
+the workers included) and as `kill -INT PID` does (the sweep's process alone). No traceback;
+the last line says the sweep was interrupted, how many points are done of how many, and the
+command that continues it; exit code 130; that command finishes the sweep."""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from support import cli_env, requires_core
+
+import vibrobox as vb
+from vibrobox import sweep as sw
+
+pytestmark = requires_core
+
+# Points of one to two seconds each on this machine.
+SLOW = """
+name = "slow"
+[set]
+"run.warmup_periods" = 5.0
+"run.measure_periods" = 600.0
+"run.blocks" = 4
+"system.layers" = 1.0
+[grid]
+piston.frequency = [12.0, 14.0, 16.0, 18.0, 20.0, 22.0]
+"""
+
+LINE = re.compile(r"^interrupted: (\d+) of (\d+) points done; continue with: (vibrobox sweep .+)$")
+
+
+def _done(points: Path, spec: sw.SweepSpec) -> int:
+    return sum(sw.point_status(points, p.id) == "done" for p in spec.points())
+
+
+@pytest.mark.parametrize("target", ["job", "process"])
+def test_ctrl_c_stops_the_sweep_with_one_line_and_the_command_that_continues_it(
+        tmp_path: Path, target: str) -> None:
+    spec_path = tmp_path / "slow.toml"
+    spec_path.write_text(SLOW)
+    spec = sw.SweepSpec.from_toml(spec_path)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "vibrobox", "sweep", "slow.toml", "--out", "out", "--workers",
+         "2"], cwd=tmp_path, env=cli_env(), start_new_session=True, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 240
+        while len(list((out / "points").glob(f"*/{sw.MANIFEST_FILE}"))) < 1:
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no point finished within 240 s"
+            time.sleep(0.05)
+        if target == "job":
+            os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+        else:
+            os.kill(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    output = stdout + stderr
+    assert proc.returncode == 130, output
+    assert "Traceback" not in output and "Error" not in output, output
+    last = stderr.strip().splitlines()[-1]
+    match = LINE.match(last)
+    assert match, f"last line: {last!r}\n{output}"
+    done, total = int(match.group(1)), int(match.group(2))
+    assert total == len(spec.points())
+    assert done == _done(out / "points", spec), "the line must count the points done on disk"
+    assert 1 <= done < total, "the sweep finished before it could be interrupted"
+    assert not stdout.strip(), "nothing else after the interrupted line"
+    # The table is written with the points done so far.
+    table = vb.load_sweep(out)
+    assert list(table["status"]).count("done") == done
+
+    # The command it prints continues the sweep.
+    command = shlex.split(match.group(3))
+    assert command[:2] == ["vibrobox", "sweep"]
+    rerun = subprocess.run([sys.executable, "-m", "vibrobox", *command[1:]], cwd=tmp_path,
+                           env=cli_env(), capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    assert f"{total} points: {done} already done, {total - done} run, 0 failed" in rerun.stdout
+    assert (vb.load_sweep(out)["status"] == "done").all()
