@@ -74,8 +74,7 @@ fn config(name: &str, warmup: f64, measure: f64) {
     let n = cfg.snapshot_times.len();
     if n > 0 {
         let end = warmup + measure;
-        cfg.snapshot_times =
-            (0..n).map(|k| if n == 1 { end } else { warmup + measure * k as f64 / (n - 1) as f64 }).collect();
+        cfg.snapshot_times = (0..n).map(|k| if n == 1 { end } else { warmup + measure * k as f64 / (n - 1) as f64 }).collect();
     }
     cfg.validate().expect("valid shortened config");
     let path = dir().join(format!("{name}.json"));
@@ -124,9 +123,7 @@ fn record(names: &[String]) {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
-        Some("config") if args.len() == 4 => {
-            config(&args[1], args[2].parse().expect("WARMUP [s]"), args[3].parse().expect("MEASURE [s]"))
-        }
+        Some("config") if args.len() == 4 => config(&args[1], args[2].parse().expect("WARMUP [s]"), args[3].parse().expect("MEASURE [s]")),
         Some("record") => record(&args[1..]),
         _ => {
             eprintln!("usage: record_trace config NAME WARMUP MEASURE [< engine.json] | record [NAME ...]");

@@ -15,10 +15,14 @@ fn main() {
     let mut e = Engine::new(cfg).unwrap();
     // Warm up: one collision per disk and then some.
     let n = e.config().particles as u64;
-    while e.counters().collisions() < 20 * n { e.step().unwrap(); }
+    while e.counters().collisions() < 20 * n {
+        e.step().unwrap();
+    }
     let (c0, ev0, t0) = (e.counters().collisions(), e.counters().events, e.time());
     let w = Instant::now();
-    while e.counters().collisions() - c0 < target { e.advance(f64::INFINITY, 100_000).unwrap(); }
+    while e.counters().collisions() - c0 < target {
+        e.advance(f64::INFINITY, 100_000).unwrap();
+    }
     let wall = w.elapsed().as_secs_f64();
     let c = e.counters();
     println!("{which} N={n} collisions/s {:.3e} events/s {:.3e} sim-s/wall-s {:.3e} bytes/particle {} crossings/collision {:.2} stale/collision {:.2}",

@@ -48,8 +48,13 @@ fn main() {
         }
         if checks % 20 == 0 {
             let c = e.counters();
-            eprintln!("{case}: {} events, t = {:.3} s, tc-elastic {:.3}, memory {} B", c.events, e.time(),
-                c.tc_elastic_collisions as f64 / c.collisions().max(1) as f64, e.memory_bytes());
+            eprintln!(
+                "{case}: {} events, t = {:.3} s, tc-elastic {:.3}, memory {} B",
+                c.events,
+                e.time(),
+                c.tc_elastic_collisions as f64 / c.collisions().max(1) as f64,
+                e.memory_bytes()
+            );
         }
     }
     let c = e.counters();

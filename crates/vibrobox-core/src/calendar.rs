@@ -184,11 +184,7 @@ impl Ord for TotalTime {
 impl ReferenceHeap {
     /// A heap over `leaves` leaves, all at time +∞.
     pub fn new(leaves: usize) -> Self {
-        let mut h = ReferenceHeap {
-            heap: BinaryHeap::new(),
-            version: vec![0; leaves],
-            time: vec![f64::INFINITY; leaves],
-        };
+        let mut h = ReferenceHeap { heap: BinaryHeap::new(), version: vec![0; leaves], time: vec![f64::INFINITY; leaves] };
         for leaf in 0..leaves {
             h.heap.push(Reverse((TotalTime(f64::INFINITY), leaf, 0)));
         }

@@ -289,8 +289,14 @@ impl CellGrid {
 
     /// Bytes of memory held.
     pub fn memory_bytes(&self) -> usize {
-        4 * (self.head.capacity() + self.cell_ix.capacity() + self.cell_iz.capacity() + self.next.capacity() + self.prev.capacity() + self.cell_of.capacity()
-            + self.image_x.capacity() + self.image_z.capacity())
+        4 * (self.head.capacity()
+            + self.cell_ix.capacity()
+            + self.cell_iz.capacity()
+            + self.next.capacity()
+            + self.prev.capacity()
+            + self.cell_of.capacity()
+            + self.image_x.capacity()
+            + self.image_z.capacity())
     }
 }
 
@@ -451,7 +457,9 @@ mod tests {
         // periodic) must find each other in the 3 × 3 block, for grids periodic in z or not and
         // for narrow grids with fewer than three cells across.
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
-        for &(w, h, side, periodic_z) in &[(1.0, 0.6, 0.05, false), (1.0, 0.6, 0.05, true), (0.25, 0.3, 0.1, true), (0.15, 0.5, 0.07, false)] {
+        for &(w, h, side, periodic_z) in
+            &[(1.0, 0.6, 0.05, false), (1.0, 0.6, 0.05, true), (0.25, 0.3, 0.1, true), (0.15, 0.5, 0.07, false)]
+        {
             let n = 300;
             let mut g = CellGrid::new(w, -0.1, h, side, periodic_z, n);
             let pts: Vec<(f64, f64)> = (0..n).map(|_| (rng.random_range(0.0..w), rng.random_range(-0.1..h - 0.1))).collect();

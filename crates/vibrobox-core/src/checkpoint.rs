@@ -108,7 +108,9 @@ pub mod raw {
             return refuse("damaged header (version)".into());
         };
         if version != ENGINE_VERSION {
-            return refuse(format!("written by vibrobox-core {version}, this is {ENGINE_VERSION}; continue it with the version that wrote it"));
+            return refuse(format!(
+                "written by vibrobox-core {version}, this is {ENGINE_VERSION}; continue it with the version that wrote it"
+            ));
         }
         let rest = &body[24 + len..];
         let Some(size) = rest.get(..8).map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes"))) else {
@@ -118,7 +120,8 @@ pub mod raw {
         if size != payload.len() as u64 {
             return refuse(format!("payload of {} bytes, the header says {size}", payload.len()));
         }
-        let (state, tail): (State, &[u8]) = postcard::take_from_bytes(payload).map_err(|e| Error::Checkpoint(format!("damaged state: {e}")))?;
+        let (state, tail): (State, &[u8]) =
+            postcard::take_from_bytes(payload).map_err(|e| Error::Checkpoint(format!("damaged state: {e}")))?;
         if !tail.is_empty() {
             return refuse(format!("damaged state: {} unexpected trailing bytes", tail.len()));
         }
@@ -166,7 +169,9 @@ impl<C: Calendar> Engine<C> {
         cfg.validate().map_err(|e| Error::Checkpoint(format!("config: {e}")))?;
         let mut e = Self::skeleton(cfg);
         let n = e.n;
-        for (name, len) in [("disks", s.disks.len()), ("stamp", s.stamp.len()), ("last_collision", s.last_collision.len()), ("slots", s.slots.len())] {
+        for (name, len) in
+            [("disks", s.disks.len()), ("stamp", s.stamp.len()), ("last_collision", s.last_collision.len()), ("slots", s.slots.len())]
+        {
             if len != n {
                 return refuse(format!("{name} has {len} entries, the config has {n} particles"));
             }
@@ -192,17 +197,31 @@ impl<C: Calendar> Engine<C> {
         e.grid.restore(s.cells).map_err(Error::Checkpoint)?;
         let c = s.counters;
         let collisions = c.pair_collisions.checked_add(c.piston_collisions).and_then(|x| x.checked_add(c.lid_collisions));
-        if !collisions.is_some_and(|k| k <= c.events) || c.samples > c.events || c.cell_crossings > c.events || c.stale_events > c.events || c.piston_searches > c.events || c.tc_elastic_collisions > c.events {
+        if !collisions.is_some_and(|k| k <= c.events)
+            || c.samples > c.events
+            || c.cell_crossings > c.events
+            || c.stale_events > c.events
+            || c.piston_searches > c.events
+            || c.tc_elastic_collisions > c.events
+        {
             return refuse(format!("counters are inconsistent: {c:?}"));
         }
         if !(s.watch_time.is_finite() && s.watch_time <= now) || s.watch_events > c.events {
-            return refuse(format!("watchdog state ({} s, {} events) is inconsistent with the clock and counters", s.watch_time, s.watch_events));
+            return refuse(format!(
+                "watchdog state ({} s, {} events) is inconsistent with the clock and counters",
+                s.watch_time, s.watch_events
+            ));
         }
         if s.next_sample != c.samples {
             return refuse(format!("next sample {} but {} samples were taken", s.next_sample, c.samples));
         }
         if s.next_snapshot > e.snapshot_times.len() as u64 || s.frames.len() as u64 != s.next_snapshot {
-            return refuse(format!("{} snapshot frames, next snapshot {}, the config asks for {}", s.frames.len(), s.next_snapshot, e.snapshot_times.len()));
+            return refuse(format!(
+                "{} snapshot frames, next snapshot {}, the config asks for {}",
+                s.frames.len(),
+                s.next_snapshot,
+                e.snapshot_times.len()
+            ));
         }
         for (k, f) in s.frames.iter().enumerate() {
             if [f.x.len(), f.z.len(), f.vx.len(), f.vz.len(), f.omega.len()].iter().any(|&l| l != n) {

@@ -86,15 +86,7 @@ pub fn collide_disks(
 /// In the wall's frame u = v − wall_speed n̂: u_n' = −r u_n, and for rough disks the contact
 /// velocity G = u·t̂ − (d/2) ω becomes −β G. Returns `None` when the disk is not approaching.
 #[inline]
-pub fn collide_wall(
-    v: &mut Vec2,
-    omega: &mut f64,
-    normal: Vec2,
-    wall_speed: f64,
-    r: f64,
-    rough: Roughness,
-    radius: f64,
-) -> Option<Impact> {
+pub fn collide_wall(v: &mut Vec2, omega: &mut f64, normal: Vec2, wall_speed: f64, r: f64, rough: Roughness, radius: f64) -> Option<Impact> {
     let un = v.dot(normal) - wall_speed;
     if un >= 0.0 {
         return None;
@@ -122,8 +114,7 @@ mod tests {
     fn head_on_elastic_pair_swaps_velocities() {
         let (mut vi, mut vj) = (Vec2::new(-1.0, 0.0), Vec2::new(1.0, 0.0));
         let (mut wi, mut wj) = (0.0, 0.0);
-        let imp = collide_disks(&mut vi, &mut vj, &mut wi, &mut wj, Vec2::new(1.0, 0.0), 1.0,
-                                Roughness::SMOOTH, 1e-3).unwrap();
+        let imp = collide_disks(&mut vi, &mut vj, &mut wi, &mut wj, Vec2::new(1.0, 0.0), 1.0, Roughness::SMOOTH, 1e-3).unwrap();
         assert_eq!(vi, Vec2::new(1.0, 0.0));
         assert_eq!(vj, Vec2::new(-1.0, 0.0));
         assert_eq!(imp.energy_lost_per_mass, 0.0);
@@ -133,8 +124,7 @@ mod tests {
     fn separating_pair_is_not_a_collision() {
         let (mut vi, mut vj) = (Vec2::new(1.0, 0.0), Vec2::new(-1.0, 0.0));
         let (mut wi, mut wj) = (0.0, 0.0);
-        assert!(collide_disks(&mut vi, &mut vj, &mut wi, &mut wj, Vec2::new(1.0, 0.0), 0.5,
-                              Roughness::SMOOTH, 1e-3).is_none());
+        assert!(collide_disks(&mut vi, &mut vj, &mut wi, &mut wj, Vec2::new(1.0, 0.0), 0.5, Roughness::SMOOTH, 1e-3).is_none());
     }
 
     #[test]
@@ -143,8 +133,7 @@ mod tests {
         // so v' = 2 + 1.5 = 3.5 m/s and the impulse per mass is 4.5 m/s.
         let mut v = Vec2::new(0.3, -1.0);
         let mut w = 0.0;
-        let imp = collide_wall(&mut v, &mut w, Vec2::new(0.0, 1.0), 2.0, 0.5, Roughness::SMOOTH,
-                               1e-3).unwrap();
+        let imp = collide_wall(&mut v, &mut w, Vec2::new(0.0, 1.0), 2.0, 0.5, Roughness::SMOOTH, 1e-3).unwrap();
         assert!((v.z - 3.5).abs() < 1e-15 && v.x == 0.3);
         assert!((imp.normal_impulse_per_mass - 4.5).abs() < 1e-15);
     }

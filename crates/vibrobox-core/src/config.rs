@@ -224,8 +224,7 @@ fn tangential(key: &str, v: f64) -> Result<()> {
 impl EngineConfig {
     /// Parses the JSON form (what the Python package sends).
     pub fn from_json(text: &str) -> Result<Self> {
-        let cfg: EngineConfig = serde_json::from_str(text)
-            .map_err(|e| Error::config("engine config", "(JSON)", &e.to_string()))?;
+        let cfg: EngineConfig = serde_json::from_str(text).map_err(|e| Error::config("engine config", "(JSON)", &e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -327,7 +326,11 @@ impl EngineConfig {
         } else {
             ("output.snapshots", self.snapshot_times.len().to_string())
         };
-        Err(Error::config(key, value, &format!("the run needs about {} of memory, more than the {} available here", gb(total), gb(available))))
+        Err(Error::config(
+            key,
+            value,
+            &format!("the run needs about {} of memory, more than the {} available here", gb(total), gb(available)),
+        ))
     }
 
     /// [`Self::preflight_memory_with`] the host's available memory (MemAvailable of
@@ -363,11 +366,7 @@ impl EngineConfig {
         non_negative("piston.amplitude", self.amplitude, "m")?;
         non_negative("piston.frequency", self.frequency, "Hz")?;
         if self.boundary != BoundaryZ::PistonLid && self.amplitude != 0.0 {
-            return Err(Error::config(
-                "piston.amplitude",
-                self.amplitude,
-                "must be 0 unless boundary.z = \"piston-lid\"",
-            ));
+            return Err(Error::config("piston.amplitude", self.amplitude, "must be 0 unless boundary.z = \"piston-lid\""));
         }
         if self.amplitude > 0.0 && self.frequency <= 0.0 {
             return Err(Error::config("piston.frequency", self.frequency, "must be > 0 Hz when piston.amplitude > 0"));
@@ -427,9 +426,8 @@ impl EngineConfig {
         }
         // Do the disks fit? Area fraction in the region they may occupy at t = 0.
         let span = self.height + if self.boundary == BoundaryZ::PistonLid { self.amplitude } else { 0.0 };
-        let phi = self.particles as f64 * std::f64::consts::PI * 0.25 * self.diameter * self.diameter
-            / (self.width * span);
-        if !(phi < MAX_AREA_FRACTION) {
+        let phi = self.particles as f64 * std::f64::consts::PI * 0.25 * self.diameter * self.diameter / (self.width * span);
+        if phi.is_nan() || phi >= MAX_AREA_FRACTION {
             return Err(Error::config(
                 "system.particles",
                 self.particles,

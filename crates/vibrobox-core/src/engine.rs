@@ -34,14 +34,14 @@ use crate::config::{BoundaryZ, EngineConfig, Neighbours};
 use crate::error::{Error, Result};
 use crate::init::{place_disks, random_velocities, remove_drift, Region};
 use crate::observe::{kinetic, Frame, Measurement, Profiles, TimeSeries, Window};
-use crate::schema::{self, Kind, Table};
 use crate::piston::Piston;
 use crate::restitution::Restitution;
+use crate::schema::{self, Kind, Table};
 use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact};
 use crate::vec2::Vec2;
 use rand::SeedableRng;
-use serde::{Deserialize, Serialize};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// Half-periods the piston predictor searches before handing over to a `PistonSearch` event.
@@ -273,10 +273,20 @@ impl<C: Calendar> Engine<C> {
         let radius = e.radius;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(cfg.seed);
         let region = match cfg.boundary {
-            BoundaryZ::PistonLid => {
-                Region { width: cfg.width, z_lo: -cfg.amplitude + radius + start_gap(cfg), z_hi: cfg.height - radius, periodic_z: false, settle_down: cfg.gravity > 0.0 }
-            }
-            BoundaryZ::Walls => Region { width: cfg.width, z_lo: radius + start_gap(cfg), z_hi: cfg.height - radius, periodic_z: false, settle_down: cfg.gravity > 0.0 },
+            BoundaryZ::PistonLid => Region {
+                width: cfg.width,
+                z_lo: -cfg.amplitude + radius + start_gap(cfg),
+                z_hi: cfg.height - radius,
+                periodic_z: false,
+                settle_down: cfg.gravity > 0.0,
+            },
+            BoundaryZ::Walls => Region {
+                width: cfg.width,
+                z_lo: radius + start_gap(cfg),
+                z_hi: cfg.height - radius,
+                periodic_z: false,
+                settle_down: cfg.gravity > 0.0,
+            },
             BoundaryZ::Periodic => Region { width: cfg.width, z_lo: 0.0, z_hi: cfg.height, periodic_z: true, settle_down: false },
         };
         let positions = place_disks(e.n, cfg.diameter, region, &mut rng)?;
@@ -797,7 +807,13 @@ impl<C: Calendar> Engine<C> {
             Bottom::Open => None,
         };
         let (t, wall) = match (lid, bottom) {
-            (Some(a), Some(b)) => if a.0 <= b.0 { a } else { b },
+            (Some(a), Some(b)) => {
+                if a.0 <= b.0 {
+                    a
+                } else {
+                    b
+                }
+            }
             (Some(a), None) | (None, Some(a)) => a,
             (None, None) => (f64::INFINITY, Wall::None),
         };
@@ -969,7 +985,9 @@ impl<C: Calendar> Engine<C> {
     /// The event counts of [`schema::OBSERVABLES`](crate::schema::OBSERVABLES), table
     /// `Counters`, in table order.
     pub fn counter_values(&self) -> Vec<(&'static str, u64)> {
-        schema::in_table(Table::Counters).map(|o| (o.name, self.count(o.name).unwrap_or_else(|| panic!("no count named {}", o.name)))).collect()
+        schema::in_table(Table::Counters)
+            .map(|o| (o.name, self.count(o.name).unwrap_or_else(|| panic!("no count named {}", o.name))))
+            .collect()
     }
 
     /// The count called `name`, if there is one.
@@ -1043,7 +1061,11 @@ impl<C: Calendar> Engine<C> {
         for i in 0..self.n {
             let s = &self.slots[i];
             if self.calendar.time_of(i) != s.earliest() {
-                return fail(format!("disk {i}: calendar holds {} but its earliest prediction is {}", self.calendar.time_of(i), s.earliest()));
+                return fail(format!(
+                    "disk {i}: calendar holds {} but its earliest prediction is {}",
+                    self.calendar.time_of(i),
+                    s.earliest()
+                ));
             }
             if s.earliest() < t {
                 return fail(format!("disk {i}: event at {} lies in the past", s.earliest()));

@@ -172,6 +172,8 @@ pub struct Measurement {
 impl Measurement {
     /// A measurement over [start, end) with `blocks` blocks, profiles of `bins` bins over
     /// [z_lo, z_hi] and `phase_bins` phase bins.
+    // One call site (the engine's skeleton); a builder would add nothing but names.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(start: f64, end: f64, blocks: usize, z_lo: f64, z_hi: f64, bins: usize, phase_bins: usize, width: f64) -> Self {
         Measurement {
             start,
@@ -320,7 +322,13 @@ impl Measurement {
     /// one the config builds: the same window, bins and blocks, and `samples` rows in every
     /// time-series column.
     pub fn check_shape(&self, fresh: &Measurement, samples: u64) -> Result<(), String> {
-        for (name, a, b) in [("start", self.start, fresh.start), ("end", self.end, fresh.end), ("z_lo", self.z_lo, fresh.z_lo), ("bin_h", self.bin_h, fresh.bin_h), ("width", self.width, fresh.width)] {
+        for (name, a, b) in [
+            ("start", self.start, fresh.start),
+            ("end", self.end, fresh.end),
+            ("z_lo", self.z_lo, fresh.z_lo),
+            ("bin_h", self.bin_h, fresh.bin_h),
+            ("width", self.width, fresh.width),
+        ] {
             if a.to_bits() != b.to_bits() {
                 return Err(format!("measurement: {name} = {a}, the config gives {b}"));
             }
@@ -362,8 +370,7 @@ impl Measurement {
     /// Bytes of memory held (the time series grows with the run).
     pub fn memory_bytes(&self) -> usize {
         let s = &self.series;
-        8 * (self.blocks.capacity() * 12 + self.profile_count.capacity() * 2 + self.phase_count.capacity() * 2
-            + s.time.capacity() * 9)
+        8 * (self.blocks.capacity() * 12 + self.profile_count.capacity() * 2 + self.phase_count.capacity() * 2 + s.time.capacity() * 9)
             + s.measuring.capacity()
     }
 }

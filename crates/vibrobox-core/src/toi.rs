@@ -116,6 +116,9 @@ pub enum PistonContact {
 /// is when its centre is `radius` above the piston surface. The search starts at the later of
 /// `t` and `not_before` and covers at most `max_segments` half-periods; the disk first has to
 /// come down to the top of the piston's stroke, which bounds the work whatever the state.
+// A pure predictor of relative state and parameters, like its siblings; the arguments are the
+// disk's flight, the box and the search budget.
+#[allow(clippy::too_many_arguments)]
 pub fn toi_disk_piston(
     piston: &Piston,
     t: f64,

@@ -46,19 +46,14 @@ fn close(a: f64, b: f64, scale: f64) -> bool {
 /// A pair state: velocities up to 5 m/s, spins up to 5 m/s at the rim, any normal direction.
 /// `approaching` orients the normal so that g_n < 0 (or ≥ 0), which keeps every case useful.
 fn pair_state(approaching: bool) -> impl Strategy<Value = (Vec2, Vec2, f64, f64, Vec2)> {
-    (
-        (-5.0..5.0f64, -5.0..5.0f64),
-        (-5.0..5.0f64, -5.0..5.0f64),
-        -5.0e3..5.0e3f64,
-        -5.0e3..5.0e3f64,
-        0.0..std::f64::consts::TAU,
-    )
-        .prop_map(move |((a, b), (c, d), wi, wj, ang)| {
+    ((-5.0..5.0f64, -5.0..5.0f64), (-5.0..5.0f64, -5.0..5.0f64), -5.0e3..5.0e3f64, -5.0e3..5.0e3f64, 0.0..std::f64::consts::TAU).prop_map(
+        move |((a, b), (c, d), wi, wj, ang)| {
             let (vi, vj) = (Vec2::new(a, b), Vec2::new(c, d));
             let n = unit(ang);
             let n = if ((vi - vj).dot(n) < 0.0) == approaching { n } else { -n };
             (vi, vj, wi, wj, n)
-        })
+        },
+    )
 }
 
 /// Applies `collide_disks` to a copy of the state; None when the pair was not approaching.
@@ -183,14 +178,16 @@ proptest! {
 /// A wall state: disk velocity, spin, wall normal (any direction) and wall speed along it,
 /// the normal oriented so that the disk approaches the wall in its frame (or does not).
 fn wall_state(approaching: bool) -> impl Strategy<Value = (Vec2, f64, Vec2, f64)> {
-    ((-5.0..5.0f64, -5.0..5.0f64), -5.0e3..5.0e3f64, 0.0..std::f64::consts::TAU, -5.0..5.0f64).prop_map(
-        move |((a, b), w, ang, uw)| {
-            let v = Vec2::new(a, b);
-            let n = unit(ang);
-            // Flipping n̂ flips the wall's velocity with it; keep the wall velocity uw n̂ fixed.
-            if (v.dot(n) - uw < 0.0) == approaching { (v, w, n, uw) } else { (v, w, -n, -uw) }
-        },
-    )
+    ((-5.0..5.0f64, -5.0..5.0f64), -5.0e3..5.0e3f64, 0.0..std::f64::consts::TAU, -5.0..5.0f64).prop_map(move |((a, b), w, ang, uw)| {
+        let v = Vec2::new(a, b);
+        let n = unit(ang);
+        // Flipping n̂ flips the wall's velocity with it; keep the wall velocity uw n̂ fixed.
+        if (v.dot(n) - uw < 0.0) == approaching {
+            (v, w, n, uw)
+        } else {
+            (v, w, -n, -uw)
+        }
+    })
 }
 
 proptest! {

@@ -189,7 +189,9 @@ fn forged_states_with_valid_checksums_are_refused_by_name() {
         });
         forged(name, &good, "a wrong sample count", "samples", |s| s.counters.samples += 1);
         forged(name, &good, "a NaN clock", "clock", |s| s.now = f64::NAN);
-        forged(name, &good, "a config that fails validation", "config", |s| s.config_json = s.config_json.replacen("\"diameter\":", "\"diameter\":-", 1));
+        forged(name, &good, "a config that fails validation", "config", |s| {
+            s.config_json = s.config_json.replacen("\"diameter\":", "\"diameter\":-", 1)
+        });
         forged(name, &good, "overlapping disks", "overlap", |s| {
             let a = s.disks[0];
             let b = &mut s.disks[1];

@@ -448,20 +448,48 @@ fn apply(c: &mut EngineConfig, m: &Mutation) {
 
 /// The dotted keys of docs/config.md: the only names an error may give.
 const USER_KEYS: &[&str] = &[
-    "version", "seed",
-    "system.layers", "system.particles", "system.diameter", "system.mass", "system.width", "system.gravity",
-    "boundary.z", "boundary.lid_gap", "boundary.height",
-    "piston.amplitude", "piston.frequency", "piston.waveform",
-    "collisions.law", "collisions.r0", "collisions.v0", "collisions.restitution",
-    "collisions.tangential_restitution", "collisions.contact_time",
-    "collisions.piston.law", "collisions.piston.r0", "collisions.piston.v0", "collisions.piston.restitution",
+    "version",
+    "seed",
+    "system.layers",
+    "system.particles",
+    "system.diameter",
+    "system.mass",
+    "system.width",
+    "system.gravity",
+    "boundary.z",
+    "boundary.lid_gap",
+    "boundary.height",
+    "piston.amplitude",
+    "piston.frequency",
+    "piston.waveform",
+    "collisions.law",
+    "collisions.r0",
+    "collisions.v0",
+    "collisions.restitution",
+    "collisions.tangential_restitution",
+    "collisions.contact_time",
+    "collisions.piston.law",
+    "collisions.piston.r0",
+    "collisions.piston.v0",
+    "collisions.piston.restitution",
     "collisions.piston.tangential_restitution",
-    "collisions.lid.law", "collisions.lid.r0", "collisions.lid.v0", "collisions.lid.restitution",
+    "collisions.lid.law",
+    "collisions.lid.r0",
+    "collisions.lid.v0",
+    "collisions.lid.restitution",
     "collisions.lid.tangential_restitution",
     "initial.speed",
-    "run.warmup_periods", "run.warmup_seconds", "run.measure_periods", "run.measure_seconds",
-    "run.samples_per_period", "run.sample_interval", "run.blocks", "run.watchdog_events", "run.watchdog_seconds",
-    "output.snapshots", "output.profile_bins",
+    "run.warmup_periods",
+    "run.warmup_seconds",
+    "run.measure_periods",
+    "run.measure_seconds",
+    "run.samples_per_period",
+    "run.sample_interval",
+    "run.blocks",
+    "run.watchdog_events",
+    "run.watchdog_seconds",
+    "output.snapshots",
+    "output.profile_bins",
 ];
 
 /// Whether a valid config would hold more memory than a test should take: many disks, or
@@ -474,7 +502,7 @@ fn too_big_to_build(c: &EngineConfig) -> bool {
 /// (bug E), would be too large: (L / d) × ((h + A) / d) buckets of 24 bytes.
 fn placement_grid_too_big(c: &EngineConfig) -> bool {
     let buckets = (c.width / c.diameter) * ((c.height + c.amplitude) / c.diameter);
-    !(buckets <= 1e6)
+    buckets.is_nan() || buckets > 1e6
 }
 
 // ----- the properties ------------------------------------------------------------------------
@@ -641,14 +669,7 @@ fn two_disks_in_a_narrow_ring_do_not_overlap() {
 /// 0.0567`, `boundary.height = 0.0034`, `piston.amplitude = 0` and run lengths in seconds.
 #[test]
 fn thin_bed_of_two_rows_is_placed() {
-    let cfg = EngineConfig {
-        particles: 29,
-        width: 0.0567,
-        height: 0.0034,
-        amplitude: 0.0,
-        phase_bins: 0,
-        ..EngineConfig::paper_bed(1.0)
-    };
+    let cfg = EngineConfig { particles: 29, width: 0.0567, height: 0.0034, amplitude: 0.0, phase_bins: 0, ..EngineConfig::paper_bed(1.0) };
     cfg.validate().unwrap();
     let e = Engine::new(cfg).unwrap();
     e.check().unwrap();
@@ -695,7 +716,6 @@ fn step_with_nothing_left_to_happen_returns() {
     }));
     assert!(result.is_ok(), "step() panicked");
 }
-
 
 /// One disk under a lid 10³⁰⁰ m high: valid (h ≥ d, the disks fit), but the initial
 /// placement's bucket grid has one bucket per d × d of the box, uncapped (the cell grid caps

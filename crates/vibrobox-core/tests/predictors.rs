@@ -19,8 +19,7 @@
 use proptest::prelude::*;
 use vibrobox_core::piston::Piston;
 use vibrobox_core::toi::{
-    first_contact, toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid,
-    toi_disk_piston, PistonContact,
+    first_contact, toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact,
 };
 use vibrobox_core::vec2::Vec2;
 
@@ -128,37 +127,37 @@ fn agree(predicted: Option<f64>, gap: impl Fn(f64) -> f64 + Copy, horizon: f64, 
 fn first_contact_sign_cases() {
     let cases: &[(f64, f64, f64, Option<f64>)] = &[
         // c0 > 0: apart.
-        (1.0, -3.0, 2.0, Some(0.5)),  // roots 0.5 and 1: the first
-        (1.0, 3.0, 2.0, None),        // both roots negative
-        (1.0, -1.0, 2.0, None),       // no real root: passes by
-        (1.0, 0.0, 2.0, None),        // opening, vertex at 0
-        (1.0, -2.0, 0.0, Some(0.5)),  // linear closing
-        (1.0, 2.0, 0.0, None),        // linear opening
-        (1.0, 0.0, 0.0, None),        // at rest
-        (1.0, 0.0, -4.0, Some(0.5)),  // accelerating towards contact from rest
-        (3.0, 1.0, -4.0, Some(1.0)),  // opening now, turns back: roots −0.75 and 1
+        (1.0, -3.0, 2.0, Some(0.5)),   // roots 0.5 and 1: the first
+        (1.0, 3.0, 2.0, None),         // both roots negative
+        (1.0, -1.0, 2.0, None),        // no real root: passes by
+        (1.0, 0.0, 2.0, None),         // opening, vertex at 0
+        (1.0, -2.0, 0.0, Some(0.5)),   // linear closing
+        (1.0, 2.0, 0.0, None),         // linear opening
+        (1.0, 0.0, 0.0, None),         // at rest
+        (1.0, 0.0, -4.0, Some(0.5)),   // accelerating towards contact from rest
+        (3.0, 1.0, -4.0, Some(1.0)),   // opening now, turns back: roots −0.75 and 1
         (3.0, -1.0, -4.0, Some(0.75)), // closing and accelerating: roots −1 and 0.75
         // c0 = 0: at contact.
-        (0.0, -1.0, 1.0, Some(0.0)),  // closing: collide now
+        (0.0, -1.0, 1.0, Some(0.0)), // closing: collide now
         (0.0, -1.0, 0.0, Some(0.0)),
         (0.0, -1.0, -1.0, Some(0.0)),
-        (0.0, 1.0, 1.0, None),        // separating for good
+        (0.0, 1.0, 1.0, None), // separating for good
         (0.0, 1.0, 0.0, None),
-        (0.0, 1.0, -2.0, Some(0.5)),  // separating, falls back (a bounce): τ = −c1/c2
-        (0.0, 0.0, -1.0, Some(0.0)),  // resting and pushed in
-        (0.0, 0.0, 1.0, None),        // resting and pulled away
-        (0.0, 0.0, 0.0, None),        // resting, no force: not a collision
+        (0.0, 1.0, -2.0, Some(0.5)), // separating, falls back (a bounce): τ = −c1/c2
+        (0.0, 0.0, -1.0, Some(0.0)), // resting and pushed in
+        (0.0, 0.0, 1.0, None),       // resting and pulled away
+        (0.0, 0.0, 0.0, None),       // resting, no force: not a collision
         // c0 < 0: a rounding overlap.
         (-1e-18, -1.0, 1.0, Some(0.0)), // closing: collide now
         (-1e-18, -1.0, 0.0, Some(0.0)),
         (-1e-18, -1.0, -1.0, Some(0.0)),
         (-1e-18, 0.0, -1.0, Some(0.0)),
-        (-1e-18, 1.0, 1.0, None),       // opening for good
+        (-1e-18, 1.0, 1.0, None), // opening for good
         (-1e-18, 1.0, 0.0, None),
         (-1e-18, 0.0, 1.0, None),
         (-1e-18, 0.0, 0.0, None),
-        (-2.0, 3.0, -1.0, Some(2.0)),   // opens, turns back: closing crossing is the larger root
-        (-1.0, 2.0, -2.0, Some(0.5)),   // opens but never reaches 0: contact at the vertex
+        (-2.0, 3.0, -1.0, Some(2.0)), // opens, turns back: closing crossing is the larger root
+        (-1.0, 2.0, -2.0, Some(0.5)), // opens but never reaches 0: contact at the vertex
     ];
     for &(c0, c1, c2, want) in cases {
         let got = first_contact(c0, c1, c2);

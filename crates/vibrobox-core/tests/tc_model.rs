@@ -75,8 +75,11 @@ fn tc_model_bounds_dissipative_collisions() {
     let dissipative_participations = 2.0 * pairs + walls - elastic;
     let bound = n * ((t1 - t0) / tc + 1.0);
     eprintln!("pairs {pairs}, walls {walls}, elastic {elastic}, in {:e} s: {dissipative_participations} ≤ {bound}", t1 - t0);
-    assert!(dissipative_participations >= 0.0 && dissipative_participations <= bound,
-            "{dissipative_participations} dissipative participations in {:e} s, bound {bound}", t1 - t0);
+    assert!(
+        dissipative_participations >= 0.0 && dissipative_participations <= bound,
+        "{dissipative_participations} dissipative participations in {:e} s, bound {bound}",
+        t1 - t0
+    );
     assert!(pairs + walls > 0.5e6, "the stretch had collisions");
 }
 

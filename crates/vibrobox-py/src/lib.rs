@@ -16,15 +16,30 @@ create_exception!(
     PyValueError,
     "A configuration value is invalid; the message names the key. Attributes: key (dotted name), value (as given), allowed (what is allowed instead), all str."
 );
-create_exception!(_core, EngineError, PyRuntimeError, "The engine failed: stall (watchdog), invariant violation, refused checkpoint, or internal error.");
-create_exception!(_core, CheckpointError, EngineError, "A checkpoint was refused: not a checkpoint, another format or version, damaged, or inconsistent.");
+create_exception!(
+    _core,
+    EngineError,
+    PyRuntimeError,
+    "The engine failed: stall (watchdog), invariant violation, refused checkpoint, or internal error."
+);
+create_exception!(
+    _core,
+    CheckpointError,
+    EngineError,
+    "A checkpoint was refused: not a checkpoint, another format or version, damaged, or inconsistent."
+);
 create_exception!(
     _core,
     StallError,
     EngineError,
     "Events kept happening without simulated time advancing (the watchdog). Attributes: time [s], events (int), window [s]."
 );
-create_exception!(_core, InternalError, EngineError, "A bug in vibrobox-core (a Rust panic caught at the boundary); the engine cannot be used further.");
+create_exception!(
+    _core,
+    InternalError,
+    EngineError,
+    "A bug in vibrobox-core (a Rust panic caught at the boundary); the engine cannot be used further."
+);
 
 /// The Python exception for an engine error: its class says what went wrong, its attributes
 /// carry the data, its message is the engine's own text.
@@ -34,11 +49,19 @@ fn to_py(e: Error) -> PyErr {
         let (err, attrs): (PyErr, Vec<(&str, Py<PyAny>)>) = match e {
             Error::Config { key, value, allowed } => (
                 ConfigError::new_err(msg),
-                vec![("key", key.into_pyobject(py)?.into_any().unbind()), ("value", value.into_pyobject(py)?.into_any().unbind()), ("allowed", allowed.into_pyobject(py)?.into_any().unbind())],
+                vec![
+                    ("key", key.into_pyobject(py)?.into_any().unbind()),
+                    ("value", value.into_pyobject(py)?.into_any().unbind()),
+                    ("allowed", allowed.into_pyobject(py)?.into_any().unbind()),
+                ],
             ),
             Error::Stall { time, events, window } => (
                 StallError::new_err(msg),
-                vec![("time", time.into_pyobject(py)?.into_any().unbind()), ("events", events.into_pyobject(py)?.into_any().unbind()), ("window", window.into_pyobject(py)?.into_any().unbind())],
+                vec![
+                    ("time", time.into_pyobject(py)?.into_any().unbind()),
+                    ("events", events.into_pyobject(py)?.into_any().unbind()),
+                    ("window", window.into_pyobject(py)?.into_any().unbind()),
+                ],
             ),
             Error::Checkpoint(_) => (CheckpointError::new_err(msg), vec![]),
             Error::Invariant { .. } => (EngineError::new_err(msg), vec![]),
@@ -243,7 +266,8 @@ impl Engine {
 /// `ConfigError`.
 #[pyfunction]
 fn restitution<'py>(py: Python<'py>, law_json: &str, speeds: PyReadonlyArray1<'py, f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let law: Restitution = serde_json::from_str(law_json).map_err(|e| to_py(Error::config("law", law_json, &format!("not a restitution law: {e}"))))?;
+    let law: Restitution =
+        serde_json::from_str(law_json).map_err(|e| to_py(Error::config("law", law_json, &format!("not a restitution law: {e}"))))?;
     law.validate("law").map_err(to_py)?;
     let r: Vec<f64> = speeds.as_array().iter().map(|&v| law.coefficient(v)).collect();
     Ok(PyArray1::from_vec(py, r))

@@ -220,40 +220,38 @@ pub fn first_difference(cfg: &EngineConfig, trace: &Trace) -> Result<Option<Stri
             }
             true
         },
-        |c| {
-            match trace.checkpoints.get(ci) {
-                Some(r) if r == c => {
-                    last_good.set((c.events, f64::from_bits(c.time)));
-                    ci += 1;
-                    true
+        |c| match trace.checkpoints.get(ci) {
+            Some(r) if r == c => {
+                last_good.set((c.events, f64::from_bits(c.time)));
+                ci += 1;
+                true
+            }
+            Some(r) => {
+                let mut what = Vec::new();
+                if r.events != c.events {
+                    what.push(format!("{} events today, {} in the trace", c.events, r.events));
                 }
-                Some(r) => {
-                    let mut what = Vec::new();
-                    if r.events != c.events {
-                        what.push(format!("{} events today, {} in the trace", c.events, r.events));
-                    }
-                    if r.time != c.time {
-                        what.push(format!("clock {:e} today, {:e} in the trace", f64::from_bits(c.time), f64::from_bits(r.time)));
-                    }
-                    if r.disks != c.disks {
-                        what.push("the disks' stored states differ".into());
-                    }
-                    if r.frame != c.frame {
-                        what.push("frame() differs".into());
-                    }
-                    *diff.borrow_mut() = Some(format!(
-                        "every event agrees up to event {} but the checkpoint there differs: {}; the first \
+                if r.time != c.time {
+                    what.push(format!("clock {:e} today, {:e} in the trace", f64::from_bits(c.time), f64::from_bits(r.time)));
+                }
+                if r.disks != c.disks {
+                    what.push("the disks' stored states differ".into());
+                }
+                if r.frame != c.frame {
+                    what.push("frame() differs".into());
+                }
+                *diff.borrow_mut() = Some(format!(
+                    "every event agrees up to event {} but the checkpoint there differs: {}; the first \
                          differing step lies after event {}",
-                        c.events,
-                        what.join(", "),
-                        last_good.get().0
-                    ));
-                    false
-                }
-                None => {
-                    *diff.borrow_mut() = Some(format!("checkpoint at event {} happens today, not in the trace", c.events));
-                    false
-                }
+                    c.events,
+                    what.join(", "),
+                    last_good.get().0
+                ));
+                false
+            }
+            None => {
+                *diff.borrow_mut() = Some(format!("checkpoint at event {} happens today, not in the trace", c.events));
+                false
             }
         },
     )?;
@@ -261,11 +259,7 @@ pub fn first_difference(cfg: &EngineConfig, trace: &Trace) -> Result<Option<Stri
         return Ok(Some(d));
     }
     if ci != trace.checkpoints.len() || e.counters().events as usize != trace.events.len() {
-        return Ok(Some(format!(
-            "the run ends after {} events today, after {} in the trace",
-            e.counters().events,
-            trace.events.len()
-        )));
+        return Ok(Some(format!("the run ends after {} events today, after {} in the trace", e.counters().events, trace.events.len())));
     }
     let today = e.summary();
     for (key, bits) in &trace.summary {
