@@ -149,6 +149,9 @@ def test_an_engine_config_error_names_the_users_key(monkeypatch) -> None:
     ("piston_law.r0", "collisions.piston.r0"), ("pair_law.restitution", "collisions.restitution"),
     ("phase_bins", "run.samples_per_period"), ("snapshot_times", "output.snapshots"),
     ("lid_tangential_restitution", "collisions.lid.tangential_restitution"),
+    # Already the user's keys (what the engine said before it named its own fields).
+    ("boundary.height", "boundary.height"), ("seed", "seed"),
+    ("collisions.piston.r0", "collisions.piston.r0"),
 ])
 def test_engine_fields_map_to_user_keys(engine_key: str, user_key: str) -> None:
     from vibrobox.config.engine_keys import user_key as translate

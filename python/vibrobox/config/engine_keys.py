@@ -55,10 +55,16 @@ def user_key(engine_key: str) -> str:
     """The user's dotted key for an engine field: ``diameter`` -> ``system.diameter``,
     ``piston_law.r0`` -> ``collisions.piston.r0``. A key the table does not know (already a
     dotted user key, or empty) is returned as it is."""
+    if engine_key in ENGINE_KEYS:
+        return ENGINE_KEYS[engine_key]
     head, dot, rest = engine_key.partition(".")
-    if head not in ENGINE_KEYS:
-        return engine_key
-    return ENGINE_KEYS[head] + dot + rest
+    if dot and head in _LAWS:  # a law's own field: pair_law.r0
+        return f"{ENGINE_KEYS[head]}.{rest}"
+    return engine_key
+
+
+#: The engine fields that are tables (restitution laws), whose keys are ``field.name``.
+_LAWS = ("pair_law", "piston_law", "lid_law", "law")
 
 
 def engine_config_error(exc: Any) -> ConfigError:
