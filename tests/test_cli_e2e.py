@@ -124,15 +124,26 @@ def test_bench_quick_json() -> None:
 def test_ctrl_c_stops_the_run_and_writes_partial_results(tmp_path: Path) -> None:
     out = tmp_path / "out"
     # A long run whose 10 000 blocks each last 10 periods, so some complete before Ctrl-C.
-    args = [sys.executable, "-m", "vibrobox", "run", "--out", str(out), "--quiet",
+    args = [sys.executable, "-m", "vibrobox", "run", "--out", str(out), "--log-every", "0.2",
             "--set", "run.measure_periods=100000", "--set", "run.blocks=10000"]
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=cli_env(),
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(3.0)
+    # Ctrl-C once the run is running (its first progress line), not after a guessed delay:
+    # on a loaded machine start-up alone can take seconds.
+    assert proc.stderr is not None
+    seen = []
+    for line in proc.stderr:
+        seen.append(line)
+        if line.startswith("progress:"):
+            break
+    else:
+        raise AssertionError("the run never reported progress: " + "".join(seen))
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     started = time.monotonic()
-    _, stderr = proc.communicate(timeout=60)
+    _, rest = proc.communicate(timeout=60)
+    stderr = "".join(seen) + rest
     assert time.monotonic() - started < 10
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
