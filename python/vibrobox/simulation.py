@@ -318,8 +318,9 @@ class Simulation:
            the height profiles (and to the phase-resolved profiles, by piston phase, when there
            are phase bins). The window is cut into ``run.blocks`` equal blocks for the standard
            errors.
-        4. Snapshots are taken at ``config.resolved.snapshot_times`` (the piston's lowest points,
-           t a multiple of the period, spread over the measurement).
+        4. Snapshots are taken at ``config.resolved.snapshot_times`` (the piston's lowest points
+           spread over the measurement, or every ``output.snapshot_interval`` or
+           T / ``output.frames_per_period``; see docs/config.md).
         5. The run ends when the clock reaches ``end_time``; events at exactly ``end_time`` are
            processed.
 

@@ -35,7 +35,15 @@ if TYPE_CHECKING:
 
     from vibrobox.config.schema import CollisionsConfig, Config, LawOverride
 
-__all__ = ["Resolved", "resolve", "snapshot_times"]
+__all__ = ["MAX_FRAME_DISKS", "MAX_FRAMES", "Resolved", "frame_times", "resolve",
+           "snapshot_times"]
+
+#: At most this many snapshots over a run (the engine keeps every one in memory until the end,
+#: and each is one file).
+MAX_FRAMES = 100_000
+#: At most this many disk states over all snapshots together (snapshots x N): about 2 GB in
+#: the engine's memory and 5 GB of VTK files.
+MAX_FRAME_DISKS = 50_000_000
 
 
 @dataclass(frozen=True)
@@ -123,8 +131,7 @@ def resolve(cfg: Config) -> Resolved:
                                    DEFAULT_MEASURE_PERIODS)
     sample_interval, phase_bins = _sampling(cfg, piston, warmup_seconds + measure_seconds)
     _check_blocks(cfg, measure_seconds, sample_interval)
-    snapshots = snapshot_times(cfg.output.snapshots, warmup_seconds, measure_seconds,
-                               cfg.piston.frequency if piston.has_piston else None)
+    snapshots = _snapshots(cfg, piston, disks.particles, warmup_seconds, measure_seconds)
     c = cfg.collisions
     pair_law, pair_t = _law(c, None)
     piston_law, piston_t = _law(c, c.piston)
@@ -342,7 +349,8 @@ def round_half_up(x: float) -> int:
 
 
 def snapshot_times(count: int, warmup: float, measure: float,
-                    frequency: float | None) -> tuple[float, ...]:
+                    frequency: float | None, *,
+                    window: str = "the measurement") -> tuple[float, ...]:
     """``count`` times spread evenly over the measurement window [warmup, warmup + measure].
 
     With a piston the times are its lowest points, the multiples of T = 1/f (t = 0 is a lowest
@@ -363,7 +371,7 @@ def snapshot_times(count: int, warmup: float, measure: float,
     available = last - first + 1
     if count > available:
         raise problem("output.snapshots", count,
-                       f"the measurement contains only {max(available, 0)} lowest points of the "
+                       f"{window} contains only {max(available, 0)} lowest points of the "
                        f"piston (one per period); must be <= {max(available, 0)}")
     if count == 1:
         periods = [last]
@@ -371,3 +379,66 @@ def snapshot_times(count: int, warmup: float, measure: float,
         periods = [round_half_up(first + (last - first) * k / (count - 1))
                    for k in range(count)]
     return tuple(min(max(m / frequency, warmup), end) for m in periods)
+
+
+def frame_times(interval: float, start: float, end: float) -> tuple[float, ...]:
+    """The times k * ``interval`` (k = 0, 1, ...; on the grid from t = 0, like the samples)
+    that lie in [``start``, ``end``], the ends included (within a relative 1e-9 of a step)."""
+    eps = 1e-9
+    first = math.ceil(start / interval - eps)
+    last = math.floor(end / interval + eps)
+    return tuple(min(max(k * interval, start), end) for k in range(first, last + 1))
+
+
+def _snapshots(cfg: Config, piston: _Piston, particles: int, warmup: float,
+               measure: float) -> tuple[float, ...]:
+    """The snapshot times from whichever of output.snapshots, output.snapshot_interval and
+    output.frames_per_period is given (at most one), over the measurement or, with
+    output.snapshot_warmup, the whole run; checked against :data:`MAX_FRAMES` and
+    :data:`MAX_FRAME_DISKS`."""
+    o = cfg.output
+    given = [(key, getattr(o, name)) for key, name in (
+        ("output.snapshots", "snapshots"), ("output.snapshot_interval", "snapshot_interval"),
+        ("output.frames_per_period", "frames_per_period"))
+        if getattr(o, name) not in (None, 0)]
+    if len(given) > 1:
+        names = " and ".join(f"{key} = {fmt_num(value)}" for key, value in given)
+        raise problem(given[1][0], given[1][1],
+                      f"give at most one of output.snapshots, output.snapshot_interval and "
+                      f"output.frames_per_period (given: {names})")
+    start, end = (0.0 if o.snapshot_warmup else warmup), warmup + measure
+    window = "the run" if o.snapshot_warmup else "the measurement"
+    interval: float | None = None
+    value: float
+    if o.frames_per_period is not None:
+        if not piston.has_piston:
+            raise problem("output.frames_per_period", o.frames_per_period,
+                          f"{piston.no_piston}, so there is no period: give "
+                          f"output.snapshot_interval in seconds instead")
+        assert piston.period is not None
+        key, value = "output.frames_per_period", o.frames_per_period
+        interval = piston.period / o.frames_per_period
+    elif o.snapshot_interval is not None:
+        key, value = "output.snapshot_interval", o.snapshot_interval
+        interval = float(o.snapshot_interval)
+    else:
+        key, value = "output.snapshots", o.snapshots
+    count = (end - start) / interval + 1 if interval is not None else float(o.snapshots)
+    if not count <= MAX_FRAMES:
+        raise problem(key, value, f"gives {count:.4g} snapshots over {window}; at most "
+                                  f"{MAX_FRAMES} are allowed")
+    if interval is not None:
+        times = frame_times(interval, start, end)
+    else:
+        times = snapshot_times(o.snapshots, start, end - start,
+                               cfg.piston.frequency if piston.has_piston else None,
+                               window=window)
+    if len(times) > MAX_FRAMES:
+        raise problem(key, value, f"gives {len(times)} snapshots over {window}; at most "
+                                  f"{MAX_FRAMES} are allowed")
+    if len(times) * particles > MAX_FRAME_DISKS:
+        raise problem(key, value, f"gives {len(times)} snapshots of {particles} disks, "
+                                  f"{len(times) * particles:.3g} disk states; at most "
+                                  f"{MAX_FRAME_DISKS:.0e} are allowed (fewer snapshots, or "
+                                  f"fewer disks)")
+    return times

@@ -152,7 +152,11 @@ class RunConfig(_Table):
 class OutputConfig(_Table):
     """``[output]``: what is recorded besides the summary and time series."""
 
-    snapshots: int = _num(0, "number of snapshots over the measurement", ge=0)
+    snapshots: int = _num(0, "number of snapshots at the piston's lowest points", ge=0)
+    snapshot_interval: float | None = _num(None, "time between snapshots [s]", gt=0)
+    frames_per_period: int | None = _num(None, "snapshots per piston period", ge=1)
+    snapshot_warmup: bool = Field(False, description="take snapshots during the warm-up too")
+    movie: bool = Field(False, description="render movie.mp4 from the snapshots after the run")
     snapshot_format: Literal["binary", "ascii"] = Field(
         "binary", description="VTK encoding of the snapshots: binary or ascii")
     profile_bins: int = _num(50, "height bins of the profiles",
@@ -311,9 +315,7 @@ class Config(_Table):
             "collisions": collisions,
             "initial": {"speed": self.initial.speed},
             "run": run_table,
-            "output": {"snapshots": self.output.snapshots,
-                       "snapshot_format": self.output.snapshot_format,
-                       "profile_bins": self.output.profile_bins},
+            "output": _output_table(self.output),
         }
 
     def to_toml(self) -> str:
@@ -329,9 +331,7 @@ class Config(_Table):
             f"{fmt_num(r.measure_seconds)} s, sample interval {fmt_num(r.sample_interval)} s"
             + (f", period T = {fmt_num(r.period)} s" if r.period is not None else ""),
         ]
-        if r.snapshot_times:
-            lines.append("# derived: snapshot times [s] = "
-                         + ", ".join(fmt_num(t) for t in r.snapshot_times))
+        lines += _snapshot_comments(r)
         return "\n".join(lines) + "\n\n" + tomli_w.dumps(self.to_dict())
 
     def engine_config(self) -> dict[str, Any]:
@@ -394,3 +394,38 @@ def _pick(run: RunConfig, periods_key: str, seconds_key: str, has_piston: bool,
         return {seconds_key: getattr(run, seconds_key)}
     value = getattr(run, periods_key)
     return {periods_key: float(value if value is not None else default_periods)}
+
+
+def _output_table(o: OutputConfig) -> dict[str, Any]:
+    """``[output]`` in full. The keys of snapshots at any time (``snapshot_interval``,
+    ``frames_per_period``, ``snapshot_warmup``) and ``movie`` are written only when in use, so
+    the resolved config (and the id of a sweep point) of a run that uses none of them stays
+    what it was before they existed."""
+    table: dict[str, Any] = {"snapshots": o.snapshots}
+    if o.snapshot_interval is not None:
+        table["snapshot_interval"] = o.snapshot_interval
+    if o.frames_per_period is not None:
+        table["frames_per_period"] = o.frames_per_period
+    if o.snapshot_warmup:
+        table["snapshot_warmup"] = True
+    table.update(snapshot_format=o.snapshot_format, profile_bins=o.profile_bins)
+    if o.movie:
+        table["movie"] = True
+    return table
+
+
+#: Up to this many snapshot times are listed one by one in the resolved config's comments.
+_LISTED_TIMES = 12
+
+
+def _snapshot_comments(r: Resolved) -> list[str]:
+    """The resolved config's comment lines on the snapshot times: every time, or for many the
+    count, the first and last times and the spacing."""
+    times = r.snapshot_times
+    if not times:
+        return []
+    if len(times) <= _LISTED_TIMES:
+        return ["# derived: snapshot times [s] = " + ", ".join(fmt_num(t) for t in times)]
+    step = (times[-1] - times[0]) / (len(times) - 1)
+    return [f"# derived: {len(times)} snapshots from t = {fmt_num(times[0])} s to "
+            f"{fmt_num(times[-1])} s, every {fmt_num(step)} s"]
