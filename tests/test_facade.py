@@ -384,3 +384,22 @@ def test_bench_configs_are_what_they_claim() -> None:
     bed = CASES["paper-bed"].build(False)
     assert bed.resolved.layers == 4.0 and bed.piston.frequency == 20.0
     assert bed.resolved.pair_law["law"] == "mcnamara-falcon" and bed.system.gravity == 9.8
+
+
+def test_a_box_without_walls_writes_its_wall_values_as_null(tmp_path: Path) -> None:
+    """A periodic box has no piston and no lid: their six values (and errors) are NaN, null in
+    summary.json, not 0; a box with walls reports numbers."""
+    gas = {"boundary": {"z": "periodic", "height": 0.03},
+           "system": {"particles": 60, "gravity": 0.0, "width": 0.03},
+           "piston": {"amplitude": 0.0},
+           "collisions": {"law": "constant", "restitution": 1.0, "contact_time": 0.0},
+           "run": {"warmup_seconds": 0.01, "measure_seconds": 0.02, "sample_interval": 0.002,
+                   "blocks": 4}}
+    out = vb.Simulation(gas).run().write(tmp_path / "gas")
+    summary = json.loads((out / "summary.json").read_text())
+    for wall in ("lid", "piston"):
+        for name in ("pressure", "collision_rate", "impulse"):
+            assert summary[f"{wall}_{name}"] is None and summary[f"{wall}_{name}_err"] is None
+    assert summary["temperature"] > 0 and summary["virial_pressure"] > 0
+    bed = vb.Simulation(small()).run().summary
+    assert bed["lid_pressure"] >= 0 and bed["piston_pressure"] > 0

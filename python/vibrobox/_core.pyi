@@ -16,13 +16,15 @@ FloatArray = npt.NDArray[np.float64]
 # ----- exceptions --------------------------------------------------------------------------
 
 class ConfigError(ValueError):
-    """A configuration value is invalid; the message names the key.
+    """A configuration value is invalid; the message names the engine config field.
 
     The message is ``"{key} = {value}: {allowed}"``; the parts are attributes too.
     """
 
     key: str
-    """Dotted name of the offending key, in the user's config vocabulary."""
+    """The offending field of the engine config (``diameter``, ``pair_law.r0``; ``particles``
+    for the area fraction); :func:`vibrobox.config.engine_keys.user_key` gives the user's
+    dotted key."""
     value: str
     """The value as given."""
     allowed: str

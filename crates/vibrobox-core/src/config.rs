@@ -2,7 +2,8 @@
 //!
 //! The user-facing config (TOML with `layers`, `lid_gap`, periods, …) lives in the Python
 //! package, which resolves it into this struct (as JSON). The engine validates it again so that
-//! no input, from any caller, can make it misbehave; error messages use the user's dotted keys.
+//! no input, from any caller, can make it misbehave; its errors name the fields of this struct
+//! (`diameter`, `pair_law.r0`), which the Python package maps to the user's dotted keys.
 
 use crate::error::{Error, Result};
 use crate::restitution::Restitution;
@@ -311,7 +312,7 @@ impl EngineConfig {
     }
 
     /// Pre-flight for a new run: refuses, before anything is allocated, a run whose memory
-    /// estimate exceeds `available` bytes. The error names the key that costs the most.
+    /// estimate exceeds `available` bytes. The error names the field that costs the most.
     pub fn preflight_memory_with(&self, available: f64) -> Result<()> {
         let (disks, samples, frames) = self.memory_estimate();
         let total = disks + samples + frames;
@@ -320,11 +321,11 @@ impl EngineConfig {
         }
         let gb = |b: f64| format!("{:.1} GB", b / 1e9);
         let (key, value) = if disks >= samples && disks >= frames {
-            ("system.particles", self.particles.to_string())
+            ("particles", self.particles.to_string())
         } else if samples >= frames {
-            ("run.sample_interval", self.sample_interval.to_string())
+            ("sample_interval", self.sample_interval.to_string())
         } else {
-            ("output.snapshots", self.snapshot_times.len().to_string())
+            ("snapshot_times", self.snapshot_times.len().to_string())
         };
         Err(Error::config(
             key,
@@ -343,39 +344,40 @@ impl EngineConfig {
         }
     }
 
-    /// Checks every value and cross-check; errors name the user's dotted key. A pure function
-    /// of the config: the host's memory is checked separately, by [`Self::preflight_memory`].
+    /// Checks every value and cross-check; errors name the engine config field (the Python
+    /// package translates it to the user's dotted key). A pure function of the config: the
+    /// host's memory is checked separately, by [`Self::preflight_memory`].
     pub fn validate(&self) -> Result<()> {
         if self.particles == 0 {
-            return Err(Error::config("system.particles", 0, "must be at least 1"));
+            return Err(Error::config("particles", 0, "must be at least 1"));
         }
         // Refuse what cannot fit in memory before anything is allocated (≈ 400 B per disk).
         if self.particles > MAX_PARTICLES {
-            return Err(Error::config("system.particles", self.particles, "must be at most 2e8"));
+            return Err(Error::config("particles", self.particles, "must be at most 2e8"));
         }
-        positive("system.diameter", self.diameter, "m")?;
-        positive("system.mass", self.mass, "kg")?;
-        positive("system.width", self.width, "m")?;
+        positive("diameter", self.diameter, "m")?;
+        positive("mass", self.mass, "kg")?;
+        positive("width", self.width, "m")?;
         if !self.gravity.is_finite() {
-            return Err(Error::config("system.gravity", self.gravity, "must be a finite number"));
+            return Err(Error::config("gravity", self.gravity, "must be a finite number"));
         }
-        positive("boundary.height", self.height, "m")?;
+        positive("height", self.height, "m")?;
         if self.width < 3.0 * self.diameter {
-            return Err(Error::config("system.width", self.width, "must be at least 3 diameters"));
+            return Err(Error::config("width", self.width, "must be at least 3 diameters"));
         }
-        non_negative("piston.amplitude", self.amplitude, "m")?;
-        non_negative("piston.frequency", self.frequency, "Hz")?;
+        non_negative("amplitude", self.amplitude, "m")?;
+        non_negative("frequency", self.frequency, "Hz")?;
         if self.boundary != BoundaryZ::PistonLid && self.amplitude != 0.0 {
-            return Err(Error::config("piston.amplitude", self.amplitude, "must be 0 unless boundary.z = \"piston-lid\""));
+            return Err(Error::config("amplitude", self.amplitude, "must be 0 unless boundary is piston-lid"));
         }
         if self.amplitude > 0.0 && self.frequency <= 0.0 {
-            return Err(Error::config("piston.frequency", self.frequency, "must be > 0 Hz when piston.amplitude > 0"));
+            return Err(Error::config("frequency", self.frequency, "must be > 0 Hz when amplitude > 0"));
         }
         match self.boundary {
             BoundaryZ::PistonLid | BoundaryZ::Walls => {
                 if self.height < self.diameter {
                     return Err(Error::config(
-                        "boundary.height",
+                        "height",
                         self.height,
                         &format!("the lid must be at least one diameter ({} m) above the piston's highest point", self.diameter),
                     ));
@@ -383,53 +385,53 @@ impl EngineConfig {
             }
             BoundaryZ::Periodic => {
                 if self.height < 3.0 * self.diameter {
-                    return Err(Error::config("boundary.height", self.height, "must be at least 3 diameters when periodic in z"));
+                    return Err(Error::config("height", self.height, "must be at least 3 diameters when periodic in z"));
                 }
             }
         }
-        self.pair_law.validate("collisions")?;
-        self.piston_law.validate("collisions.piston")?;
-        self.lid_law.validate("collisions.lid")?;
-        tangential("collisions.tangential_restitution", self.pair_tangential_restitution)?;
-        tangential("collisions.piston.tangential_restitution", self.piston_tangential_restitution)?;
-        tangential("collisions.lid.tangential_restitution", self.lid_tangential_restitution)?;
-        non_negative("collisions.contact_time", self.contact_time, "s")?;
-        non_negative("initial.speed", self.initial_speed, "m/s")?;
-        non_negative("run.warmup_seconds", self.warmup_seconds, "s")?;
-        positive("run.measure_seconds", self.measure_seconds, "s")?;
-        positive("run.sample_interval", self.sample_interval, "s")?;
+        self.pair_law.validate("pair_law")?;
+        self.piston_law.validate("piston_law")?;
+        self.lid_law.validate("lid_law")?;
+        tangential("pair_tangential_restitution", self.pair_tangential_restitution)?;
+        tangential("piston_tangential_restitution", self.piston_tangential_restitution)?;
+        tangential("lid_tangential_restitution", self.lid_tangential_restitution)?;
+        non_negative("contact_time", self.contact_time, "s")?;
+        non_negative("initial_speed", self.initial_speed, "m/s")?;
+        non_negative("warmup_seconds", self.warmup_seconds, "s")?;
+        positive("measure_seconds", self.measure_seconds, "s")?;
+        positive("sample_interval", self.sample_interval, "s")?;
         if (self.warmup_seconds + self.measure_seconds) / self.sample_interval > MAX_SAMPLES {
-            return Err(Error::config("run.sample_interval", self.sample_interval, "gives more than 5e8 samples; sample less often"));
+            return Err(Error::config("sample_interval", self.sample_interval, "gives more than 5e8 samples; sample less often"));
         }
         if self.profile_bins == 0 || self.profile_bins > 100_000 {
-            return Err(Error::config("output.profile_bins", self.profile_bins, "must be in 1..=100000"));
+            return Err(Error::config("profile_bins", self.profile_bins, "must be in 1..=100000"));
         }
         if self.phase_bins > 10_000 {
-            return Err(Error::config("run.samples_per_period", self.phase_bins, "must be at most 10000"));
+            return Err(Error::config("phase_bins", self.phase_bins, "must be at most 10000"));
         }
         if self.phase_bins * self.profile_bins > 10_000_000 {
             return Err(Error::config(
-                "output.profile_bins",
+                "profile_bins",
                 self.profile_bins,
-                &format!("times the {} phase bins (run.samples_per_period) must be at most 1e7", self.phase_bins),
+                &format!("times the {} phase bins (phase_bins) must be at most 1e7", self.phase_bins),
             ));
         }
         if self.blocks < 2 || self.blocks > 10_000 {
-            return Err(Error::config("run.blocks", self.blocks, "must be in 2..=10000"));
+            return Err(Error::config("blocks", self.blocks, "must be in 2..=10000"));
         }
         if self.watchdog_events < 1000 {
-            return Err(Error::config("run.watchdog_events", self.watchdog_events, "must be at least 1000"));
+            return Err(Error::config("watchdog_events", self.watchdog_events, "must be at least 1000"));
         }
-        positive("run.watchdog_seconds", self.watchdog_seconds, "s")?;
+        positive("watchdog_seconds", self.watchdog_seconds, "s")?;
         if let Some(t) = self.snapshot_times.iter().find(|t| !t.is_finite() || **t < 0.0) {
-            return Err(Error::config("output.snapshots", t, "snapshot times must be finite and >= 0 s"));
+            return Err(Error::config("snapshot_times", t, "snapshot times must be finite and >= 0 s"));
         }
         // Do the disks fit? Area fraction in the region they may occupy at t = 0.
         let span = self.height + if self.boundary == BoundaryZ::PistonLid { self.amplitude } else { 0.0 };
         let phi = self.particles as f64 * std::f64::consts::PI * 0.25 * self.diameter * self.diameter / (self.width * span);
         if phi.is_nan() || phi >= MAX_AREA_FRACTION {
             return Err(Error::config(
-                "system.particles",
+                "particles",
                 self.particles,
                 &format!("the disks do not fit: area fraction {phi:.3} in the box at rest, below {MAX_AREA_FRACTION} allowed"),
             ));
@@ -463,13 +465,13 @@ mod tests {
         c.height = 1000.0;
         c.validate().unwrap();
         let e = c.preflight_memory_with(50e9).unwrap_err().to_string();
-        assert_eq!(e, "system.particles = 150000000: the run needs about 60.0 GB of memory, more than the 50.0 GB available here");
+        assert_eq!(e, "particles = 150000000: the run needs about 60.0 GB of memory, more than the 50.0 GB available here");
         c.preflight_memory_with(61e9).unwrap();
         // The time series, when it is the largest part, is named instead.
         let mut s = EngineConfig::paper_bed(1.0);
         s.sample_interval = 1e-7;
         let e = s.preflight_memory_with(1e9).unwrap_err().to_string();
-        assert!(e.starts_with("run.sample_interval = 0.0000001: the run needs about"), "{e}");
+        assert!(e.starts_with("sample_interval = 0.0000001: the run needs about"), "{e}");
         // A small run passes on this host.
         EngineConfig::paper_bed(1.0).preflight_memory().unwrap();
     }
@@ -516,10 +518,10 @@ mod tests {
     }
 
     #[test]
-    fn lid_below_one_diameter_is_refused_by_name() {
+    fn lid_below_one_diameter_is_refused_by_field() {
         let mut c = EngineConfig::paper_bed(1.0);
         c.height = 0.001;
         let e = c.validate().unwrap_err().to_string();
-        assert!(e.starts_with("boundary.height = 0.001"), "{e}");
+        assert!(e.starts_with("height = 0.001"), "{e}");
     }
 }

@@ -1016,7 +1016,15 @@ impl<C: Calendar> Engine<C> {
         let (n, width) = (self.n as f64, self.width);
         let (s, tau) = (w.sums, w.seconds);
         let temperature = s.kinetic / s.samples / n;
+        // A box periodic in z has neither a bottom wall (the piston, or the floor) nor a top
+        // one (the lid): their values are undefined, NaN (null in summary.json), not 0.
+        let walls = self.cfg.boundary != BoundaryZ::Periodic;
         Some(match name {
+            "lid_collision_rate" | "lid_impulse" | "lid_pressure" | "piston_collision_rate" | "piston_impulse" | "piston_pressure"
+                if !walls =>
+            {
+                f64::NAN
+            }
             "lid_collision_rate" => s.lid_collisions / tau,
             "lid_impulse" => s.lid_momentum / s.lid_collisions,
             "lid_pressure" => s.lid_momentum / (tau * width),

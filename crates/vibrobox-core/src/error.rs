@@ -8,7 +8,8 @@ pub enum Error {
     /// A configuration value is out of range or inconsistent with another.
     #[error("{key} = {value}: {allowed}")]
     Config {
-        /// Dotted name of the offending key, in the user's config vocabulary.
+        /// The offending field of the engine config (`diameter`, `pair_law.r0`, `particles` for
+        /// the area fraction); the Python package names the user's dotted key instead.
         key: String,
         /// The value as given.
         value: String,

@@ -162,11 +162,7 @@ fn lattice(n: usize, d: f64, reg: Region, rng: &mut Xoshiro256PlusPlus) -> Resul
         }
         return Ok(sites);
     }
-    Err(Error::config(
-        "system.particles",
-        n,
-        "the disks do not fit in the box at rest (no lattice with spacing >= one diameter holds them)",
-    ))
+    Err(Error::config("particles", n, "the disks do not fit in the box at rest (no lattice with spacing >= one diameter holds them)"))
 }
 
 /// Velocities of magnitude `speed` in uniformly random directions.

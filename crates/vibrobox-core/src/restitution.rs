@@ -92,7 +92,7 @@ mod tests {
 
     #[test]
     fn bad_parameters_name_their_key() {
-        let e = Restitution::Constant { restitution: 1.2 }.validate("collisions").unwrap_err();
-        assert_eq!(e.to_string(), "collisions.restitution = 1.2: must be in (0, 1]");
+        let e = Restitution::Constant { restitution: 1.2 }.validate("pair_law").unwrap_err();
+        assert_eq!(e.to_string(), "pair_law.restitution = 1.2: must be in (0, 1]");
     }
 }

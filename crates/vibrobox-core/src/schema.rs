@@ -72,12 +72,12 @@ use Table::{Counters, Summary};
 
 /// Every summary value and counter the engine reports.
 pub const OBSERVABLES: &[Observable] = &[
-    obs(Summary, Mean, "lid_collision_rate", "1/s", "disk-lid collisions per second in the window"),
-    obs(Summary, Mean, "lid_impulse", "kg m/s", "momentum given to the lid per lid collision"),
-    obs(Summary, Mean, "lid_pressure", "N/m", "momentum given to the lid per second per unit width"),
-    obs(Summary, Mean, "piston_collision_rate", "1/s", "disk-piston (bottom wall) collisions per second in the window"),
-    obs(Summary, Mean, "piston_impulse", "kg m/s", "momentum given to the piston per piston collision"),
-    obs(Summary, Mean, "piston_pressure", "N/m", "momentum given to the piston per second per unit width"),
+    obs(Summary, Mean, "lid_collision_rate", "1/s", "disk-lid (top wall) collisions per second in the window; NaN in a periodic box"),
+    obs(Summary, Mean, "lid_impulse", "kg m/s", "momentum given to the lid per lid collision; NaN in a periodic box"),
+    obs(Summary, Mean, "lid_pressure", "N/m", "momentum given to the lid per second per unit width; NaN in a periodic box"),
+    obs(Summary, Mean, "piston_collision_rate", "1/s", "disk-piston (bottom wall) collisions per second; NaN in a periodic box"),
+    obs(Summary, Mean, "piston_impulse", "kg m/s", "momentum given to the piston per piston collision; NaN in a periodic box"),
+    obs(Summary, Mean, "piston_pressure", "N/m", "momentum given to the piston per second per unit width; NaN in a periodic box"),
     obs(Summary, Mean, "temperature", "J", "translational kinetic energy per disk, time-averaged over samples"),
     obs(Summary, Mean, "rotational_temperature", "J", "rotational kinetic energy per disk, time-averaged over samples"),
     obs(Summary, Mean, "power_injected", "W", "work done by the piston on the disks per second"),
@@ -168,6 +168,31 @@ mod tests {
             let counters: Vec<&str> = e.counter_values().into_iter().map(|(k, _)| k).collect();
             let listed: Vec<&str> = in_table(Table::Counters).map(|o| o.name).collect();
             assert_eq!(counters, listed);
+        }
+    }
+
+    #[test]
+    fn a_box_without_walls_reports_its_wall_values_as_nan() {
+        const WALL_VALUES: [&str; 6] =
+            ["lid_collision_rate", "lid_impulse", "lid_pressure", "piston_collision_rate", "piston_impulse", "piston_pressure"];
+        let mut bed = EngineConfig::paper_bed(1.0);
+        bed.measure_seconds = 0.2;
+        let mut walls = EngineConfig::paper_bed(1.0);
+        walls.boundary = crate::BoundaryZ::Walls;
+        walls.amplitude = 0.0;
+        walls.gravity = 0.0; // so the disks reach the top wall too
+        walls.measure_seconds = 0.2;
+        let gas = EngineConfig::elastic_periodic(100, 0.3);
+        for (cfg, has_walls) in [(bed, true), (walls, true), (gas, false)] {
+            let boundary = cfg.boundary;
+            let mut e = Engine::new(cfg).unwrap();
+            e.advance(e.end_time(), u64::MAX).unwrap();
+            let s = e.summary();
+            for name in WALL_VALUES {
+                for key in [name.to_string(), format!("{name}_err")] {
+                    assert_eq!(s[&key].is_nan(), !has_walls, "{boundary:?} {key} = {}", s[&key]);
+                }
+            }
         }
     }
 }

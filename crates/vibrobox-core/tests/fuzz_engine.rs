@@ -446,50 +446,42 @@ fn apply(c: &mut EngineConfig, m: &Mutation) {
     }
 }
 
-/// The dotted keys of docs/config.md: the only names an error may give.
-const USER_KEYS: &[&str] = &[
-    "version",
+/// The fields of `EngineConfig` (a law's as `pair_law.r0`): the only names an error may give
+/// (the Python package maps them to the user's dotted keys).
+const ENGINE_FIELDS: &[&str] = &[
     "seed",
-    "system.layers",
-    "system.particles",
-    "system.diameter",
-    "system.mass",
-    "system.width",
-    "system.gravity",
-    "boundary.z",
-    "boundary.lid_gap",
-    "boundary.height",
-    "piston.amplitude",
-    "piston.frequency",
-    "piston.waveform",
-    "collisions.law",
-    "collisions.r0",
-    "collisions.v0",
-    "collisions.restitution",
-    "collisions.tangential_restitution",
-    "collisions.contact_time",
-    "collisions.piston.law",
-    "collisions.piston.r0",
-    "collisions.piston.v0",
-    "collisions.piston.restitution",
-    "collisions.piston.tangential_restitution",
-    "collisions.lid.law",
-    "collisions.lid.r0",
-    "collisions.lid.v0",
-    "collisions.lid.restitution",
-    "collisions.lid.tangential_restitution",
-    "initial.speed",
-    "run.warmup_periods",
-    "run.warmup_seconds",
-    "run.measure_periods",
-    "run.measure_seconds",
-    "run.samples_per_period",
-    "run.sample_interval",
-    "run.blocks",
-    "run.watchdog_events",
-    "run.watchdog_seconds",
-    "output.snapshots",
-    "output.profile_bins",
+    "particles",
+    "diameter",
+    "mass",
+    "width",
+    "gravity",
+    "boundary",
+    "height",
+    "amplitude",
+    "frequency",
+    "pair_law.restitution",
+    "pair_law.r0",
+    "pair_law.v0",
+    "piston_law.restitution",
+    "piston_law.r0",
+    "piston_law.v0",
+    "lid_law.restitution",
+    "lid_law.r0",
+    "lid_law.v0",
+    "pair_tangential_restitution",
+    "piston_tangential_restitution",
+    "lid_tangential_restitution",
+    "contact_time",
+    "initial_speed",
+    "warmup_seconds",
+    "measure_seconds",
+    "sample_interval",
+    "phase_bins",
+    "snapshot_times",
+    "profile_bins",
+    "blocks",
+    "watchdog_events",
+    "watchdog_seconds",
 ];
 
 /// Whether a valid config would hold more memory than a test should take: many disks, or
@@ -523,7 +515,7 @@ proptest! {
     /// In a box at least four diameters across and four deep (room for a lattice), the disks
     /// must be placed. In narrower boxes, whether N disks fit is a packing problem the area
     /// fraction does not decide (three disks in a ring exactly 3 d round only touch): there the
-    /// placement may refuse, but only by naming `system.particles`.
+    /// placement may refuse, but only by naming `particles`.
     #[test]
     fn denser_small_configs_are_placed(cfg in config_in(geometry(2usize..=60, 0.3..=0.5))) {
         cfg.validate().map_err(|e| TestCaseError::fail(format!("the generator made an invalid config ({e}): {}", json(&cfg))))?;
@@ -532,7 +524,7 @@ proptest! {
         guarded(&cfg, || {
             match Engine::new(cfg.clone()) {
                 Ok(e) => e.check().map_err(|e| TestCaseError::fail(format!("initial state: {e}\nconfig: {}", json(&cfg)))),
-                Err(Error::Config { key, .. }) if !roomy && key == "system.particles" => Ok(()),
+                Err(Error::Config { key, .. }) if !roomy && key == "particles" => Ok(()),
                 Err(e) => Err(TestCaseError::fail(format!("{e}\nconfig: {}", json(&cfg)))),
             }
         })?;
@@ -601,12 +593,12 @@ proptest! {
                     }
                 }
                 Err(Error::Config { key, value, allowed }) => {
-                    prop_assert!(USER_KEYS.contains(&key.as_str()), "error names {key:?}, not a user key: {key} = {value}: {allowed}\nconfig: {cfg:?}");
+                    prop_assert!(ENGINE_FIELDS.contains(&key.as_str()), "error names {key:?}, not an engine field: {key} = {value}: {allowed}\nconfig: {cfg:?}");
                     prop_assert!(!allowed.is_empty());
                     match valid {
                         Err(v) => prop_assert_eq!(v, Error::Config { key, value, allowed }),
                         // Only the placement may refuse what validate() accepts (bug B).
-                        Ok(()) => prop_assert_eq!(key.as_str(), "system.particles", "config: {:?}", cfg),
+                        Ok(()) => prop_assert_eq!(key.as_str(), "particles", "config: {:?}", cfg),
                     }
                 }
                 Err(other) => prop_assert!(false, "Engine::new failed with a non-config error: {other}\nconfig: {cfg:?}"),
@@ -664,7 +656,7 @@ fn two_disks_in_a_narrow_ring_do_not_overlap() {
 /// 29 disks (d = 2 mm) on a static floor, lid 3.4 mm above it, box 56.7 mm wide: area
 /// fraction 0.47. Two staggered rows fit easily (a zigzag with 1.4 mm between the rows needs
 /// 1.43 mm across per disk, 41 mm in all), but the lattice of spacing ≥ d needs rows 1.73 mm
-/// apart, and random insertion is not tried above 0.3: "system.particles = 29: the disks do not
+/// apart, and random insertion is not tried above 0.3: "particles = 29: the disks do not
 /// fit in the box at rest". From the TOML side: `system.particles = 29`, `system.width =
 /// 0.0567`, `boundary.height = 0.0034`, `piston.amplitude = 0` and run lengths in seconds.
 #[test]
@@ -741,8 +733,8 @@ fn tall_box_with_one_disk_is_built() {
 fn finest_phase_profiles_fit_in_memory() {
     let cfg = EngineConfig { phase_bins: 10_000, profile_bins: 100_000, ..EngineConfig::paper_bed(1.0) };
     match cfg.validate() {
-        Err(Error::Config { key, .. }) => assert_eq!(key, "output.profile_bins"),
-        other => panic!("expected a refusal naming output.profile_bins, got {other:?}"),
+        Err(Error::Config { key, .. }) => assert_eq!(key, "profile_bins"),
+        other => panic!("expected a refusal naming profile_bins, got {other:?}"),
     }
     let cfg = EngineConfig { phase_bins: 10_000, profile_bins: 1_000, ..EngineConfig::paper_bed(1.0) };
     let e = Engine::new(cfg).unwrap();

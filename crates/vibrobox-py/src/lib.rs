@@ -14,7 +14,7 @@ create_exception!(
     _core,
     ConfigError,
     PyValueError,
-    "A configuration value is invalid; the message names the key. Attributes: key (dotted name), value (as given), allowed (what is allowed instead), all str."
+    "A configuration value is invalid; the message names the field. Attributes: key (the engine config field, e.g. diameter or pair_law.r0; vibrobox.config.engine_keys maps it to the user's dotted key), value (as given), allowed (what is allowed instead), all str."
 );
 create_exception!(
     _core,
