@@ -10,6 +10,7 @@ from vibrobox._version import __version__
 from vibrobox.cli.bench import bench
 from vibrobox.cli.common import OUT, Command, Group, unwrap
 from vibrobox.cli.config import config
+from vibrobox.cli.movie import movie
 from vibrobox.cli.reproduce import reproduce
 from vibrobox.cli.run import run
 from vibrobox.cli.sweep import sweep
@@ -43,7 +44,7 @@ def _root(
 
 
 app.callback()(_root)
-for _command in (run, config, bench, sweep, reproduce):
+for _command in (run, config, movie, bench, sweep, reproduce):
     app.command(cls=Command, help=unwrap(_command.__doc__))(_command)
 
 

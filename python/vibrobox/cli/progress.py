@@ -18,13 +18,20 @@ from collections.abc import Callable
 from typing import Any
 
 from rich.console import Console
-from rich.progress import BarColumn, Progress, ProgressColumn, Task, TextColumn
+from rich.progress import (
+    BarColumn,
+    Progress,
+    ProgressColumn,
+    Task,
+    TextColumn,
+    TimeRemainingColumn,
+)
 from rich.text import Text
 
 from vibrobox.cli.common import ERR, hms
 
-__all__ = ["ESTIMATE_AFTER_SECONDS", "RateColumn", "RunProgress", "SimTimeColumn", "TimeLeft",
-           "duration", "sweep_progress"]
+__all__ = ["ESTIMATE_AFTER_SECONDS", "CountProgress", "RateColumn", "RunProgress",
+           "SimTimeColumn", "TimeLeft", "duration", "sweep_progress"]
 
 #: Wall seconds of measured progress before a time-left estimate is shown.
 ESTIMATE_AFTER_SECONDS = 5.0
@@ -170,6 +177,61 @@ class RunProgress:
                 f"{duration(now - self._started)} elapsed, "
                 + (f"{duration(left)} left" if left is not None else "time left: estimating"))
         self.console.print(text, markup=False, highlight=False, soft_wrap=True)
+        self._last_line = now
+        self._pending = False
+
+
+class CountProgress:
+    """Progress through a known number of items (a movie's frames), as a ``progress(done,
+    total)`` callback: a rich bar on a terminal, otherwise a plain line every ``every`` seconds
+    (and one at the end), such as ``movie: 120 / 400 frames (30.0 %), 0:00:10 elapsed``.
+
+    Use it as a context manager around the work.
+    """
+
+    def __init__(self, label: str, unit: str, total: int, *, console: Console = ERR,
+                 live: bool | None = None, every: float = 10.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.label, self.unit, self.total = label, unit, total
+        self.console = console
+        self.live = console.is_terminal if live is None else live
+        self.every, self.clock = every, clock
+        self._started = self._last_line = clock()
+        self._done = 0
+        self._pending = False
+        self._bar: Progress | None = None
+        self._task: Any = None
+
+    def __enter__(self) -> CountProgress:
+        if self.live:
+            columns = (TextColumn("{task.description:<10}"), BarColumn(),
+                       TextColumn("{task.completed:.0f}/{task.total:.0f} " + self.unit),
+                       TimeRemainingColumn())
+            self._bar = Progress(*columns, console=self.console, transient=False)
+            self._bar.__enter__()
+            self._task = self._bar.add_task(self.label, total=self.total)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(None, None, None)
+        elif self._pending:
+            self._line()
+
+    def __call__(self, done: int, total: int) -> None:
+        self._done, self.total = done, total
+        self._pending = True
+        if self._bar is not None:
+            self._bar.update(self._task, completed=done, total=total)
+        elif self.clock() - self._last_line >= self.every or done >= total:
+            self._line()
+
+    def _line(self) -> None:
+        now = self.clock()
+        fraction = self._done / self.total if self.total else 1.0
+        self.console.print(f"{self.label}: {self._done} / {self.total} {self.unit} "
+                           f"({100 * fraction:.1f} %), {duration(now - self._started)} elapsed",
+                           markup=False, highlight=False, soft_wrap=True)
         self._last_line = now
         self._pending = False
 

@@ -227,6 +227,12 @@ def run(
     if not quiet:
         OUT.print(_summary_table(result.summary))
         OUT.print(f"results written to {where}")
+    if result.config.output.movie:
+        from vibrobox.cli.movie import make_movie
+
+        made = make_movie(where, None, quiet=quiet)
+        if not quiet:
+            OUT.print(f"movie written to {made}")
     if error is not None:
         _fallback_message(dest, where, error)
         raise typer.Exit(EXIT_ENGINE)
@@ -251,7 +257,8 @@ def _only_ours(directory: Path) -> bool:
     results), so that its results may replace it."""
     from vibrobox.io.writers import OUTPUT_FILES
 
-    ours = {CHECKPOINT_NAME, RESUME_NAME, "snapshots", "snapshots.pvd", *OUTPUT_FILES}
+    ours = {CHECKPOINT_NAME, RESUME_NAME, "snapshots", "snapshots.pvd", "walls.pvd",
+            "movie.mp4", "movie.gif", "plots", *OUTPUT_FILES}
     try:
         return all(entry.name in ours for entry in directory.iterdir())
     except OSError:

@@ -436,6 +436,10 @@ def _snapshots(cfg: Config, piston: _Piston, particles: int, warmup: float,
     if len(times) > MAX_FRAMES:
         raise problem(key, value, f"gives {len(times)} snapshots over {window}; at most "
                                   f"{MAX_FRAMES} are allowed")
+    if o.movie and not times:
+        raise problem("output.movie", True, "a movie is drawn from the snapshots, and this "
+                                            "config takes none: give output.frames_per_period "
+                                            "(or output.snapshot_interval, or output.snapshots)")
     if len(times) * particles > MAX_FRAME_DISKS:
         raise problem(key, value, f"gives {len(times)} snapshots of {particles} disks, "
                                   f"{len(times) * particles:.3g} disk states; at most "

@@ -49,8 +49,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-__all__ = ["FORMATS", "PvdEntry", "particles_vtp", "pvd", "read_frame", "read_pvd", "read_vtp",
-           "walls_vtp", "write_snapshots"]
+__all__ = ["FORMATS", "Frames", "PvdEntry", "particles_vtp", "pvd", "read_frame", "read_pvd",
+           "read_vtp", "walls_vtp", "write_snapshots"]
 
 Format = Literal["binary", "ascii"]
 FORMATS: tuple[str, ...] = ("binary", "ascii")
@@ -351,40 +351,95 @@ def read_pvd(path: str | Path) -> list[PvdEntry]:
     return entries
 
 
+class Frames:
+    """The snapshots of a run directory, read back one at a time from its VTK files.
+
+    ``len(frames)`` is their number; ``frames[k]`` reads frame k (negative k counts from the
+    end); iterating reads them in order, one file at a time, so memory stays that of one frame.
+    ``frames.times`` are their times [s]. The index files (``snapshots.pvd``, ``walls.pvd``)
+    are read once.
+
+    Raises:
+        FileNotFoundError: the directory has no ``snapshots.pvd``.
+        ValueError: an index file does not parse (naming it).
+    """
+
+    def __init__(self, out_dir: str | Path) -> None:
+        self.dir = Path(out_dir)
+        index = self.dir / "snapshots.pvd"
+        if not index.is_file():
+            raise FileNotFoundError(f"no snapshots in '{self.dir}' (no snapshots.pvd)")
+        entries = _read_index(index)
+        self._frames = [e for e in entries if e.part == 0]
+        self._legacy = {(e.time, e.part): e.file for e in entries if e.part in (1, 2)}
+        self._walls: dict[float, str] = {}
+        walls = self.dir / "walls.pvd"
+        if walls.is_file():
+            self._walls = {e.time: e.file for e in _read_index(walls)}
+
+    @property
+    def times(self) -> list[float]:
+        return [e.time for e in self._frames]
+
+    def __len__(self) -> int:
+        return len(self._frames)
+
+    def __getitem__(self, frame: int) -> dict[str, Any]:
+        if not self._frames:
+            raise FileNotFoundError(f"no snapshots in '{self.dir}'")
+        return self._read(self._frames[frame])
+
+    def __iter__(self):
+        for entry in self._frames:
+            yield self._read(entry)
+
+    def _read(self, chosen: PvdEntry) -> dict[str, Any]:
+        d = self.dir
+        arrays = _read_file(d / chosen.file)
+        if "Points" not in arrays:
+            raise ValueError(f"'{d / chosen.file}' has no <Points> array")
+        points = arrays["Points"].reshape(-1, 3)
+        n = len(points)
+        v = arrays.get("v", np.full((n, 3), math.nan)).reshape(-1, 3)
+        heights: dict[str, float | None] = {"piston": None, "lid": None}
+        if chosen.time in self._walls:
+            walls = _read_file(d / self._walls[chosen.time])
+            for wall, h in zip(walls["wall"], walls["height"], strict=True):
+                heights["piston" if wall == WALL_PISTON else "lid"] = float(h)
+        else:  # the layout before walls.pvd: piston and lid as parts 1 and 2 of snapshots.pvd
+            for part, name in ((1, "piston"), (2, "lid")):
+                file = self._legacy.get((chosen.time, part))
+                if file is not None:
+                    heights[name] = float(_read_file(d / file)["Points"].reshape(-1, 3)[0, 1])
+        return {"x": points[:, 0], "z": points[:, 1], "vx": v[:, 0], "vz": v[:, 1],
+                "omega": arrays.get("omega", np.full(n, math.nan)),
+                "id": arrays.get("id", np.arange(n)),
+                "radius": arrays.get("radius", np.full(n, math.nan)),
+                "time": chosen.time, "piston_z": heights["piston"], "lid_z": heights["lid"]}
+
+
+def _read_index(path: Path) -> list[PvdEntry]:
+    try:
+        return read_pvd(path)
+    except ET.ParseError as exc:
+        raise ValueError(f"'{path}' does not parse as a VTK collection: {exc}") from None
+
+
+def _read_file(path: Path) -> dict[str, np.ndarray]:
+    try:
+        return read_vtp(path)
+    except FileNotFoundError:
+        raise
+    except (ET.ParseError, ValueError, KeyError, zlib.error) as exc:
+        raise ValueError(f"'{path}' does not parse as VTK PolyData: {exc}") from None
+
+
 def read_frame(out_dir: str | Path, frame: int = -1) -> dict[str, Any]:
-    """One snapshot of a run directory, read back from its VTK files.
+    """One snapshot of a run directory, read back from its VTK files (see :class:`Frames`).
 
     Returns:
         ``x``, ``z`` (disk centres [m]), ``vx``, ``vz`` [m/s], ``omega`` [rad/s], ``id``,
         ``radius`` [m], ``time`` [s], ``piston_z`` and ``lid_z`` (heights of the piston and the
         lid [m], None when absent).
     """
-    d = Path(out_dir)
-    entries = read_pvd(d / "snapshots.pvd")
-    frames = [e for e in entries if e.part == 0]
-    if not frames:
-        raise FileNotFoundError(f"no snapshots in '{d}'")
-    chosen = frames[frame]
-    arrays = read_vtp(d / chosen.file)
-    if "Points" not in arrays:
-        raise ValueError(f"'{d / chosen.file}' has no <Points> array")
-    points = arrays["Points"].reshape(-1, 3)
-    n = len(points)
-    v = arrays.get("v", np.full((n, 3), math.nan)).reshape(-1, 3)
-    heights: dict[str, float | None] = {"piston": None, "lid": None}
-    if (d / "walls.pvd").is_file():
-        for e in read_pvd(d / "walls.pvd"):
-            if e.time == chosen.time:
-                walls = read_vtp(d / e.file)
-                for wall, h in zip(walls["wall"], walls["height"], strict=True):
-                    heights["piston" if wall == WALL_PISTON else "lid"] = float(h)
-    else:  # the layout before walls.pvd: piston and lid as parts 1 and 2 of snapshots.pvd
-        for e in entries:
-            if e.part in (1, 2) and e.time == chosen.time:
-                pts = read_vtp(d / e.file)["Points"].reshape(-1, 3)
-                heights["piston" if e.part == 1 else "lid"] = float(pts[0, 1])
-    return {"x": points[:, 0], "z": points[:, 1], "vx": v[:, 0], "vz": v[:, 1],
-            "omega": arrays.get("omega", np.full(n, math.nan)),
-            "id": arrays.get("id", np.arange(n)),
-            "radius": arrays.get("radius", np.full(n, math.nan)),
-            "time": chosen.time, "piston_z": heights["piston"], "lid_z": heights["lid"]}
+    return Frames(out_dir)[frame]
