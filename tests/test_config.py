@@ -345,7 +345,7 @@ def test_configs_are_immutable() -> None:
     ({"boundary.height": 0.0}, "boundary.height", "> 0"),
     ({"piston.amplitude": -0.01}, "piston.amplitude", ">= 0"),
     ({"piston.frequency": 0.0}, "piston.frequency", "must be > 0 when piston.amplitude > 0"),
-    ({"piston.waveform": "sine"}, "piston.waveform", "'two-parabola'"),
+    ({"piston.waveform": "square"}, "piston.waveform", "'sine'"),
     ({"initial.speed": -1.0}, "initial.speed", ">= 0"),
     ({"run.warmup_periods": -1.0}, "run.warmup_periods", ">= 0"),
     ({"run.measure_periods": 0.0}, "run.measure_periods", "> 0"),
@@ -385,7 +385,7 @@ def test_layers_that_do_not_fit() -> None:
 def test_unknown_key_lists_the_allowed_ones() -> None:
     err = error_for({"system.diamter": 0.002})
     assert str(err) == ("unknown key 'system.diamter' (allowed: layers, particles, diameter, "
-                        "mass, width, gravity)")
+                        "mass, width, gravity, dimensions, depth)")
     with pytest.raises(vb.ConfigError, match="unknown key 'system.diamter'"):
         Config.from_toml_str("[system]\ndiamter = 0.002\n")
     with pytest.raises(vb.ConfigError, match="unknown key 'sytem'"):

@@ -46,6 +46,11 @@ ENGINE_KEYS: dict[str, str] = {
     "watchdog_events": "run.watchdog_events",
     "watchdog_seconds": "run.watchdog_seconds",
     "area_fraction": "system.particles",
+    # Engine v2 (issue 8): 3D and the sine piston.
+    "dimensions": "system.dimensions",
+    "depth": "system.depth",
+    "waveform": "piston.waveform",
+    "volume_fraction": "system.particles",
     # A restitution law on its own (vibrobox._core.restitution).
     "law": "collisions",
 }
@@ -70,6 +75,9 @@ _LAWS = ("pair_law", "piston_law", "lid_law", "law")
 def engine_config_error(exc: Any) -> ConfigError:
     """A :class:`~vibrobox.errors.ConfigError` from the engine's (``vibrobox._core.ConfigError``
     with ``key``, ``value`` and ``allowed``), naming the user's key."""
+    missing = _missing_feature(str(exc))
+    if missing is not None:
+        return missing
     key = user_key(str(getattr(exc, "key", "")))
     value = getattr(exc, "value", None)
     allowed = getattr(exc, "allowed", None)
@@ -78,3 +86,17 @@ def engine_config_error(exc: Any) -> ConfigError:
     else:
         message = f"{key} = {value}: {allowed}" if key else f"{value}: {allowed}"
     return ConfigError(f"engine rejected the config: {message}", [(key, message)])
+
+
+def _missing_feature(text: str) -> ConfigError | None:
+    """The engine refuses the fields it does not know (``unknown field `dimensions```): for a
+    field of engine v2 that means this build lacks the feature; say so, naming the user's
+    key."""
+    from vibrobox.config.features import FEATURES
+
+    for key, shown, fields in FEATURES.values():
+        if any(f"unknown field `{name}`" in text for name in fields):
+            message = (f"{key} = {shown}: this build of the vibrobox engine does not support it "
+                       f"yet; rebuild it (pip install -e .) once it does")
+            return ConfigError(f"engine rejected the config: {message}", [(key, message)])
+    return None

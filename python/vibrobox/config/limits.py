@@ -27,8 +27,11 @@ __all__ = [
     "MAX_AREA_FRACTION",
     "MAX_PARTICLES",
     "MAX_SAMPLES",
+    "MAX_VOLUME_FRACTION",
+    "VOLUME_FRACTION_FROM_ENGINE",
     "BoundaryKind",
     "LawName",
+    "Waveform",
     "engine_bound",
 ]
 
@@ -43,6 +46,16 @@ ENGINE_LIMITS = _core.limits()
 #: piston's lowest position and the lid). Random close packing of disks is about 0.82 and the
 #: hexagonal crystal 0.907; beyond this bound the initial placement could not find room.
 MAX_AREA_FRACTION: float = ENGINE_LIMITS["area_fraction"]["max"]
+
+#: The same bound for the spheres of a 3D box, the volume fraction N (pi/6) d^3 / (L_x L_y (h + A)):
+#: the engine's own (``volume_fraction`` in ``_core.limits()``) when it gives one
+#: (:data:`VOLUME_FRACTION_FROM_ENGINE`), else 0.5: below the simple cubic lattice's pi/6 = 0.524
+#: (an n-layer bed in a height n d, the densest start a lattice placement of spheres one diameter
+#: apart is sure to reach) and far below random close packing (about 0.64), where the 2D bound
+#: 0.8 sits just below the disks' random close packing (about 0.82).
+VOLUME_FRACTION_FROM_ENGINE: bool = "volume_fraction" in ENGINE_LIMITS
+MAX_VOLUME_FRACTION: float = (ENGINE_LIMITS["volume_fraction"]["max"]
+                              if VOLUME_FRACTION_FROM_ENGINE else 0.5)
 
 #: Upper bound on the number of samples over a run (the engine keeps every one in memory).
 MAX_SAMPLES: float = ENGINE_LIMITS["samples"]["max"]
@@ -67,6 +80,7 @@ def engine_bound(field: str, *, lower: bool = True, upper: bool = True,
 
 BoundaryKind = Literal["piston-lid", "walls", "periodic"]
 LawName = Literal["mcnamara-falcon", "constant"]
+Waveform = Literal["two-parabola", "sine"]
 
 # The pairs of keys that give one quantity two ways; the first of each pair is the default one.
 EXCLUSIVE: tuple[tuple[str, str, str], ...] = (

@@ -26,6 +26,7 @@ from vibrobox.config.limits import (
     MAX_AREA_FRACTION,
     MAX_PARTICLES,
     MAX_SAMPLES,
+    MAX_VOLUME_FRACTION,
 )
 from vibrobox.config.messages import fmt_num, missing, problem
 from vibrobox.errors import ConfigError
@@ -51,21 +52,28 @@ class Resolved:
     """The numbers derived from a config (all SI).
 
     Attributes:
-        particles: number of disks N.
-        layers: n = N d / L.
-        rest_height: h0 = n d [m].
+        particles: number of disks N (spheres in 3D).
+        layers: n = N d / L (2D), n = N d^2 / (L_x L_y) (3D).
+        rest_height: h0 = n d [m] (N d^2 / L in 2D, N d^3 / (L_x L_y) in 3D).
         height: lid height h above the piston's highest position (piston-lid), or box height
             (walls, periodic) [m].
         has_piston: whether the floor moves (piston-lid boundary with amplitude > 0).
         amplitude: effective peak-to-peak amplitude (0 without a piston) [m].
         period: piston period T = 1/f, or None without a piston [s].
         area_fraction: area fraction of the disks between the piston's lowest position and the
-            lid.
+            lid; in 3D the volume fraction of the spheres there (also :attr:`volume_fraction`).
         warmup_seconds, measure_seconds, sample_interval: run lengths and sampling [s].
         phase_bins: phase bins for phase-resolved averages (0: none).
         snapshot_times: the simulated times at which snapshots are taken [s].
         pair_law, piston_law, lid_law: the restitution laws, in the engine's form.
         pair_tangential, piston_tangential, lid_tangential: tangential restitutions.
+        dimensions: 2 or 3.
+        depth: the box depth L_y in 3D [m], None in 2D.
+        waveform: the piston's waveform, ``two-parabola`` or ``sine``.
+        piston_speed: the piston's peak speed V (4 A f two-parabola, pi A f sine; 0 without a
+            piston) [m/s].
+        piston_acceleration: its peak acceleration (16 A f^2 two-parabola, (A/2)(2 pi f)^2
+            sine; Gamma = this / g) [m/s^2].
     """
 
     particles: int
@@ -87,6 +95,16 @@ class Resolved:
     pair_tangential: float
     piston_tangential: float
     lid_tangential: float
+    dimensions: int = 2
+    depth: float | None = None
+    waveform: str = "two-parabola"
+    piston_speed: float = 0.0
+    piston_acceleration: float = 0.0
+
+    @property
+    def volume_fraction(self) -> float | None:
+        """The spheres' volume fraction at rest (3D), None in 2D."""
+        return self.area_fraction if self.dimensions == 3 else None
 
     @property
     def end_time(self) -> float:
@@ -120,11 +138,12 @@ class _Piston:
 def resolve(cfg: Config) -> Resolved:
     """Derive the engine's numbers from a config and check what involves several keys."""
     _check_version_and_pairs(cfg)
-    disks = _disks(cfg)
+    depth = _depth(cfg)
+    disks = _disks(cfg, depth)
     height = _height(cfg, disks.layers * cfg.system.diameter)
     piston = _piston(cfg)
     _check_without_piston(cfg, piston)
-    area_fraction = _area_fraction(cfg, disks, height.height, piston.amplitude)
+    area_fraction = _area_fraction(cfg, disks, height.height, piston.amplitude, depth)
     warmup_seconds = _run_seconds(cfg, piston, "warmup_periods", "warmup_seconds",
                                   DEFAULT_WARMUP_PERIODS)
     measure_seconds = _run_seconds(cfg, piston, "measure_periods", "measure_seconds",
@@ -144,7 +163,8 @@ def resolve(cfg: Config) -> Resolved:
         measure_seconds=measure_seconds, sample_interval=sample_interval, phase_bins=phase_bins,
         snapshot_times=snapshots, pair_law=pair_law, piston_law=piston_law,
         lid_law=lid_law, pair_tangential=pair_t, piston_tangential=piston_t,
-        lid_tangential=lid_t,
+        lid_tangential=lid_t, dimensions=cfg.system.dimensions, depth=depth,
+        waveform=cfg.piston.waveform, **_piston_peaks(cfg, piston),
     )
 
 
@@ -166,23 +186,48 @@ def _check_version_and_pairs(cfg: Config) -> None:
         raise problem("run.watchdog_events", cfg.run.watchdog_events, "must be at most 2^63")
 
 
-def _disks(cfg: Config) -> _Disks:
-    """N and n = N d / L from whichever of system.particles and system.layers is given."""
+def _depth(cfg: Config) -> float | None:
+    """The box depth L_y: system.depth, or the width, in 3D; None in 2D (where giving it is an
+    error)."""
     s = cfg.system
+    if s.dimensions == 2:
+        if s.depth is not None:
+            raise problem("system.depth", s.depth, "a 2D box has no depth; give it only with "
+                                                   "system.dimensions = 3")
+        return None
+    depth = float(s.depth if s.depth is not None else s.width)
+    if depth < 3 * s.diameter:
+        key = "system.depth" if s.depth is not None else "system.width"
+        raise problem(key, depth, f"gives a box depth L_y = {fmt_num(depth)} m; must be >= 3 "
+                                  f"diameters ({fmt_num(3 * s.diameter)} m)")
+    return depth
+
+
+def _disks(cfg: Config, depth: float | None) -> _Disks:
+    """N and n from whichever of system.particles and system.layers is given: n = N d / L in
+    2D, n = N d^2 / (L_x L_y) in 3D (``depth`` = L_y)."""
+    s = cfg.system
+    # The layer's cross-section in units of d: L / d in 2D, L_x L_y / d^2 in 3D.
+    across = s.width / s.diameter
+    if depth is not None:
+        across *= depth / s.diameter
+    formula = ("layers * width / diameter" if depth is None
+               else "layers * width * depth / diameter^2")
+    what = "disks" if depth is None else "spheres"
     if s.particles is not None:
-        disks = _Disks(particles=s.particles, layers=s.particles * s.diameter / s.width,
+        disks = _Disks(particles=s.particles, layers=s.particles / across,
                        key="system.particles", value=s.particles)
     else:
         layers = s.layers if s.layers is not None else DEFAULT_LAYERS
-        count = layers * s.width / s.diameter
+        count = layers * across
         if not math.isfinite(count) or count > MAX_PARTICLES:
             raise problem("system.layers", layers,
-                          f"gives N = layers * width / diameter = {count:.3g} disks; "
+                          f"gives N = {formula} = {count:.3g} {what}; "
                           f"at most {MAX_PARTICLES:.0e} are allowed")
         particles = round_half_up(count)
         if particles < 1:
             raise problem("system.layers", layers,
-                          f"gives N = round(layers * width / diameter) = {particles} disks; "
+                          f"gives N = round({formula}) = {particles} {what}; "
                           f"must give at least 1")
         disks = _Disks(particles=particles, layers=layers, key="system.layers", value=layers)
     if s.width < 3 * s.diameter:
@@ -228,6 +273,17 @@ def _piston(cfg: Config) -> _Piston:
                    period=1.0 / p.frequency if has_piston else None, no_piston=no_piston)
 
 
+def _piston_peaks(cfg: Config, piston: _Piston) -> dict[str, float]:
+    """The piston's peak speed V and peak acceleration for its waveform (0 without one)."""
+    a, f = piston.amplitude, cfg.piston.frequency
+    if not piston.has_piston:
+        return {"piston_speed": 0.0, "piston_acceleration": 0.0}
+    if cfg.piston.waveform == "sine":  # z = -(A/2)(1 + cos 2 pi f t)
+        return {"piston_speed": math.pi * a * f,
+                "piston_acceleration": 0.5 * a * (2 * math.pi * f) ** 2}
+    return {"piston_speed": 4 * a * f, "piston_acceleration": 16 * a * f * f}
+
+
 def _check_without_piston(cfg: Config, piston: _Piston) -> None:
     """A box without a piston has no period: its run lengths and sampling must be given in
     seconds, and a box other than piston-lid takes no amplitude. Every such problem at once."""
@@ -263,9 +319,21 @@ def _check_without_piston(cfg: Config, piston: _Piston) -> None:
         raise ConfigError("\n".join(message for _, message in problems), problems)
 
 
-def _area_fraction(cfg: Config, disks: _Disks, height: float, amplitude: float) -> float:
-    """The area fraction at rest, checked against :data:`MAX_AREA_FRACTION`."""
+def _area_fraction(cfg: Config, disks: _Disks, height: float, amplitude: float,
+                   depth: float | None) -> float:
+    """The area fraction at rest, checked against :data:`MAX_AREA_FRACTION`; in 3D (``depth``
+    given) the volume fraction, checked against :data:`MAX_VOLUME_FRACTION`."""
     s = cfg.system
+    if depth is not None:
+        volume = s.width * depth * (height + amplitude)
+        fraction = disks.particles * (math.pi / 6) * s.diameter ** 3 / volume
+        if not fraction < MAX_VOLUME_FRACTION:
+            raise problem(disks.key, disks.value,
+                          f"{disks.particles} spheres would fill a volume fraction "
+                          f"{fraction:.3g} of the box between the piston's lowest position and "
+                          f"the lid ({fmt_num(s.width)} m x {fmt_num(depth)} m x "
+                          f"{fmt_num(height + amplitude)} m); must be < {MAX_VOLUME_FRACTION}")
+        return fraction
     region = s.width * (height + amplitude)
     # The engine's expression, operation for operation, so the two agree at the bound itself.
     area_fraction = disks.particles * math.pi * 0.25 * s.diameter * s.diameter / region

@@ -24,8 +24,10 @@ from vibrobox.config.limits import (
     DEFAULT_MEASURE_PERIODS,
     DEFAULT_SAMPLES_PER_PERIOD,
     DEFAULT_WARMUP_PERIODS,
+    ENGINE_LIMITS,
     BoundaryKind,
     LawName,
+    Waveform,
     engine_bound,
 )
 from vibrobox.config.messages import allowed_text, config_error, fmt_num
@@ -59,15 +61,20 @@ class _Table(BaseModel):
 
 
 class SystemConfig(_Table):
-    """``[system]``: the disks and the box width."""
+    """``[system]``: the particles (disks in 2D, spheres in 3D) and the box across."""
 
-    layers: float | None = _num(None, "number of layers n = N d / L (default 2.0)", gt=0)
+    layers: float | None = _num(None, "number of layers n = N d / L (2D), N d^2 / (L_x L_y) "
+                                      "(3D) (default 2.0)", gt=0)
     particles: int | None = _num(None, "number of disks N (exclusive with layers)",
                                   **engine_bound("particles", integer=True))
     diameter: float = _num(0.002, "disk diameter d [m]", **engine_bound("diameter"))
     mass: float = _num(3e-5, "disk mass m [kg]", **engine_bound("mass"))
     width: float = _num(0.20, "box width L, periodic in x [m]", **engine_bound("width"))
     gravity: float = Field(9.8, description="gravitational acceleration along -z [m/s^2]")
+    dimensions: Literal[2, 3] = Field(2, description="2 (disks in the x-z plane) or 3 (spheres)")
+    depth: float | None = _num(None, "box depth L_y, periodic in y, 3D only (default: width) [m]",
+                               **(engine_bound("depth") if "depth" in ENGINE_LIMITS
+                                  else {"gt": 0}))
 
 
 class BoundaryConfig(_Table):
@@ -84,7 +91,7 @@ class PistonConfig(_Table):
 
     amplitude: float = _num(0.025, "peak-to-peak amplitude A [m]", **engine_bound("amplitude"))
     frequency: float = _num(20.0, "frequency f [Hz]", **engine_bound("frequency"))
-    waveform: Literal["two-parabola"] = Field("two-parabola", description="piston motion")
+    waveform: Waveform = Field("two-parabola", description="piston motion: two-parabola or sine")
 
 
 class LawOverride(_Table):
@@ -279,6 +286,10 @@ class Config(_Table):
             else {"layers": float(s.layers if s.layers is not None else DEFAULT_LAYERS)}
         )
         system.update(diameter=s.diameter, mass=s.mass, width=s.width, gravity=s.gravity)
+        if s.dimensions == 3:
+            # Written in 3D only, so a 2D resolved config (and a sweep point's id) stays what it
+            # was before 3D existed.
+            system = {"dimensions": 3, **system, "depth": r.depth}
         boundary: dict[str, Any] = {"z": b.z}
         if b.height is not None:
             boundary["height"] = b.height
@@ -326,18 +337,40 @@ class Config(_Table):
             "# vibrobox configuration, fully resolved: every default is written out.",
             f"# derived: N = {r.particles} disks, n = {fmt_num(r.layers)} layers, "
             f"h0 = {fmt_num(r.rest_height)} m, h = {fmt_num(r.height)} m, "
-            f"area fraction {r.area_fraction:.3f}",
+            f"area fraction {r.area_fraction:.3f}" if r.dimensions == 2 else
+            f"# derived: 3D, N = {r.particles} spheres in {fmt_num(self.system.width)} m x "
+            f"{fmt_num(r.depth or 0.0)} m, n = N d^2 / (L_x L_y) = {fmt_num(r.layers)} layers, "
+            f"h0 = N d^3 / (L_x L_y) = {fmt_num(r.rest_height)} m, h = {fmt_num(r.height)} m, "
+            f"volume fraction {r.area_fraction:.3f}",
             f"# derived: warm-up {fmt_num(r.warmup_seconds)} s, measurement "
             f"{fmt_num(r.measure_seconds)} s, sample interval {fmt_num(r.sample_interval)} s"
             + (f", period T = {fmt_num(r.period)} s" if r.period is not None else ""),
         ]
+        if r.has_piston and (r.dimensions == 3 or self.piston.waveform != "two-parabola"):
+            g = self.system.gravity
+            lines.append(f"# derived: {self.piston.waveform} piston: peak speed V = "
+                         f"{fmt_num(r.piston_speed)} m/s, peak acceleration "
+                         f"{fmt_num(r.piston_acceleration)} m/s^2"
+                         + (f", Gamma = {r.piston_acceleration / g:.4g}" if g else ""))
         lines += _snapshot_comments(r)
         return "\n".join(lines) + "\n\n" + tomli_w.dumps(self.to_dict())
 
     def engine_config(self) -> dict[str, Any]:
-        """The dict the engine takes (pass it as ``json.dumps(cfg.engine_config())``)."""
+        """The dict the engine takes (pass it as ``json.dumps(cfg.engine_config())``).
+
+        The fields of engine v2 are sent only when they ask for something today's 2D engine
+        does not do: ``dimensions`` (3) and ``depth`` in 3D, ``waveform`` for the sine. So the
+        engine JSON of a 2D two-parabola config is byte for byte what it was before they
+        existed (the recorded 2D traces' configs), and an engine without a feature refuses the
+        config that needs it (it rejects unknown fields) instead of running something else;
+        :func:`vibrobox.config.features.require_features` says so first, naming the key."""
         r = self._resolved
         s, c = self.system, self.collisions
+        extra: dict[str, Any] = {}
+        if s.dimensions == 3:
+            extra.update(dimensions=3, depth=r.depth)
+        if self.piston.waveform != "two-parabola":
+            extra["waveform"] = self.piston.waveform
         return {
             "seed": self.seed,
             "particles": r.particles,
@@ -366,6 +399,7 @@ class Config(_Table):
             "blocks": self.run.blocks,
             "watchdog_events": self.run.watchdog_events,
             "watchdog_seconds": self.run.watchdog_seconds,
+            **extra,
         }
 
     def engine_json(self) -> str:
