@@ -8,7 +8,8 @@ The engine is written in Rust (``vibrobox._core``); this package is the user's s
     result = vb.Simulation(cfg).run()
     print(result.summary["lid_pressure"], result.summary["lid_pressure_err"])
 
-A sweep (many configs, run on dask.distributed) is read back with ``vb.load_sweep(DIR)``.
+A run's output directory is read back with ``vb.load_run(DIR)`` (a :class:`Result`), a sweep
+(many configs, run on dask.distributed) with ``vb.load_sweep(DIR)``.
 
 Configuration errors raise :class:`ConfigError`, engine failures :class:`EngineError` (a refused
 checkpoint :class:`CheckpointError`, a watchdog stall :class:`StallError`), whichever side detects
@@ -36,6 +37,7 @@ __all__ = [
     "StallError",
     "SweepSpec",
     "__version__",
+    "load_run",
     "load_sweep",
     "run_sweep",
 ]
@@ -48,6 +50,10 @@ def __getattr__(name: str):
         from vibrobox import simulation
 
         return getattr(simulation, name)
+    if name == "load_run":
+        from vibrobox import result
+
+        return result.load_run
     if name in ("SweepSpec", "load_sweep", "run_sweep"):
         from vibrobox import sweep
 

@@ -218,6 +218,7 @@ class Scene:
             bar = fig.colorbar(self.disks, ax=ax, fraction=0.04, pad=0.02, extend="max"
                                if color == "speed" else "both")
             bar.set_label("speed |v| [m/s]" if color == "speed" else "rotation ω [rad/s]")
+            ax.apply_aspect()
             pos = ax.get_position()
             bar.ax.set_position((pos.x1 + 0.25 / fig_w, pos.y0, 0.18 / fig_w, pos.height))
         self.label = fig.text(left / fig_w, 1 - 0.3 / fig_h, "", fontsize=11, va="center",
@@ -269,7 +270,8 @@ class Scene:
             self.lid.set_height(max(self.ylim[1] - top, 0.0))
         text = f"t = {t:9.5f} s"
         if box.period is not None:
-            text += f"   piston phase {(t / box.period) % 1.0:4.2f}"
+            phase = round((t / box.period) % 1.0, 9) % 1.0  # 7 T / T is 6.999...: phase 0
+            text += f"   piston phase {phase:4.2f}"
         if index is not None and count is not None:
             text += f"   frame {index + 1}/{count}"
         self.label.set_text(text)

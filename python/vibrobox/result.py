@@ -3,6 +3,8 @@ output (numpy arrays and pandas DataFrames)."""
 
 from __future__ import annotations
 
+import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,7 +16,8 @@ import pandas as pd
 from vibrobox.config import Config
 from vibrobox.io.writers import write_result
 
-__all__ = ["Result", "profile_frames", "py_scalar", "snapshot_dict", "timeseries_frame"]
+__all__ = ["Result", "RunDirectoryError", "load_run", "profile_frames", "py_scalar",
+           "snapshot_dict", "timeseries_frame"]
 
 
 @dataclass
@@ -114,3 +117,99 @@ def profile_frames(raw: Mapping[str, Any]) -> tuple[pd.DataFrame, pd.DataFrame]:
     })
     return profiles, profiles_phase
 
+
+class RunDirectoryError(ValueError):
+    """A run directory cannot be read back: a file is missing or does not parse (the message
+    names it), or its files disagree with each other."""
+
+
+def _float_or_nan(value: Any) -> Any:
+    return math.nan if value is None else value
+
+
+def _read(path: Path, what: str, read: Any) -> Any:
+    if not path.is_file():
+        raise RunDirectoryError(f"'{path.parent}' is not a complete vibrobox run directory: "
+                                f"{path.name} is missing")
+    try:
+        return read(path)
+    except RunDirectoryError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure to parse is the file's
+        raise RunDirectoryError(f"'{path}' does not parse as {what}: {exc}") from None
+
+
+def load_run(run_dir: str | Path, *, snapshots: bool = True) -> Result:
+    """A run directory read back as the :class:`Result` that wrote it.
+
+    The config from ``config.toml``, the summary from ``summary.json`` (its nulls, the values
+    that could not be computed, back as NaN), the tables from the Parquet files, the snapshots
+    from the VTK files (``x``, ``z``, ``vx``, ``vz``, ``omega``, ``time``, ``piston_z``, NaN in
+    a periodic box; bit for bit, in either encoding) and the counters the summary holds
+    (``events``, ``collisions`` of each kind, ...; the engine's few others are not written to
+    files). ``Result.write`` of what comes back writes the same files again.
+
+    Args:
+        snapshots: read the snapshots too (False leaves ``snapshots`` empty, quicker).
+
+    Raises:
+        RunDirectoryError: a file is missing or does not parse (naming it), or the snapshots
+            are not the ones the config takes.
+    """
+    from vibrobox.config import Config
+    from vibrobox.observables import SUMMARY, counter_names
+
+    d = Path(run_dir)
+    if not d.is_dir():
+        raise RunDirectoryError(f"'{d}' is not a directory")
+    cfg = _read(d / "config.toml", "a vibrobox config", Config.from_toml)
+
+    def summary_json(path: Path) -> dict[str, Any]:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(data, dict):
+            raise ValueError("not a JSON object")
+        return data
+
+    raw = _read(d / "summary.json", "a JSON summary", summary_json)
+    floats = {name for name, o in SUMMARY.items() if o.kind in ("mean", "value")}
+    summary = {k: (_float_or_nan(v) if k in floats or k.endswith("_err") else v)
+               for k, v in raw.items()}
+    timeseries = _read(d / "timeseries.parquet", "a Parquet table", pd.read_parquet)
+    profiles = _read(d / "profiles.parquet", "a Parquet table", pd.read_parquet)
+    profiles_phase = _read(d / "profiles_phase.parquet", "a Parquet table", pd.read_parquet)
+    frames: list[dict[str, Any]] = []
+    expected = list(cfg.resolved.snapshot_times)
+    if snapshots and expected:
+        frames = _read_snapshots(d)
+        times = [f["time"] for f in frames]
+        complete = not summary.get("partial", False)
+        if (times != expected) if complete else (times != expected[:len(times)]):
+            raise RunDirectoryError(
+                f"'{d / 'snapshots.pvd'}' lists {len(times)} snapshots that are not the "
+                f"{len(expected)} its config.toml takes")
+    counters = {name: int(summary[name]) for name in counter_names()
+                if isinstance(summary.get(name), int)}
+    return Result(config=cfg, summary=summary, timeseries=timeseries, profiles=profiles,
+                  profiles_phase=profiles_phase, snapshots=frames, counters=counters)
+
+
+def _read_snapshots(d: Path) -> list[dict[str, Any]]:
+    from vibrobox.io.vtk import Frames
+
+    index = d / "snapshots.pvd"
+    if not index.is_file():
+        raise RunDirectoryError(f"'{d}' is not a complete vibrobox run directory: its config "
+                                f"takes snapshots and snapshots.pvd is missing")
+    try:
+        frames = Frames(d)
+        out = []
+        for f in frames:
+            snap: dict[str, Any] = {k: np.asarray(f[k], dtype=np.float64)
+                                    for k in _SNAPSHOT_ARRAYS}
+            snap["time"] = float(f["time"])
+            snap["piston_z"] = math.nan if f["piston_z"] is None else float(f["piston_z"])
+            out.append(snap)
+    except (ValueError, OSError) as exc:
+        raise RunDirectoryError(str(exc) if "'" in str(exc) else
+                                f"'{index}': cannot read the snapshots: {exc}") from None
+    return out

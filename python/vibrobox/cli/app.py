@@ -11,6 +11,7 @@ from vibrobox.cli.bench import bench
 from vibrobox.cli.common import OUT, Command, Group, unwrap
 from vibrobox.cli.config import config
 from vibrobox.cli.movie import movie
+from vibrobox.cli.plot import plot
 from vibrobox.cli.reproduce import reproduce
 from vibrobox.cli.run import run
 from vibrobox.cli.sweep import sweep
@@ -44,7 +45,7 @@ def _root(
 
 
 app.callback()(_root)
-for _command in (run, config, movie, bench, sweep, reproduce):
+for _command in (run, config, movie, plot, bench, sweep, reproduce):
     app.command(cls=Command, help=unwrap(_command.__doc__))(_command)
 
 
