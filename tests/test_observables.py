@@ -57,7 +57,8 @@ def test_the_package_lists_derive_from_the_table() -> None:
     shown = {str(cell).split(" ")[0] for cell in rows}
     assert shown == {k for k in summary if k in obs.SUMMARY and obs.SUMMARY[k].kind in
                      ("mean", "count", "value") and obs.SUMMARY[k].source == "engine"} | {
-        "wall_seconds", "collisions_per_second", "events_per_second"}
+        "tc_elastic_fraction", "bookkeeping_fraction", "wall_seconds", "collisions_per_second",
+        "events_per_second"}
 
 
 NAMES = {o["name"] for o in _core.observables()} | {o.name for o in obs.FACADE}

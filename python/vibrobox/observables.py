@@ -7,19 +7,22 @@ tables) is built from here, so a quantity added to the engine appears everywhere
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 from vibrobox import _core
 
 __all__ = [
     "COUNTERS",
+    "RESTING_FRACTION",
     "FACADE",
     "OBSERVABLES",
     "SUMMARY",
     "Observable",
     "count_names",
     "counter_names",
+    "derived_fractions",
     "mean_names",
     "summary_keys",
     "value_names",
@@ -50,8 +53,16 @@ class Observable:
     source: Literal["engine", "facade"] = "engine"
 
 
-#: The summary values :class:`~vibrobox.Simulation` adds to the engine's, in this order.
+#: The summary values :class:`~vibrobox.Simulation` adds to the engine's, in this order. The
+#: two fractions are derived from the engine's counts (:func:`derived_fractions`).
 FACADE: tuple[Observable, ...] = (
+    Observable("tc_elastic_fraction", "value", "",
+               "tc_elastic_collisions / collisions: the share of collisions the TC model made "
+               "elastic (above 1/2 the bed is resting and t_c dominates)", "summary", "facade"),
+    Observable("bookkeeping_fraction", "value", "",
+               "1 - collisions / events: the share of events that are no collision (cell "
+               "crossings, stale pair events, piston searches, samples, snapshots)", "summary",
+               "facade"),
     Observable("wall_seconds", "value", "s", "wall time of the whole run, every session summed",
                "summary", "facade"),
     Observable("collisions_per_second", "value", "1/s",
@@ -109,3 +120,20 @@ def summary_keys(*, periodic: bool) -> frozenset[str]:
         if o.kind == "mean":
             keys.add(f"{name}_err")
     return frozenset(keys)
+
+
+#: Above this ``tc_elastic_fraction`` a bed is resting: ``vibrobox run`` warns.
+RESTING_FRACTION = 0.5
+
+
+def derived_fractions(counts: dict[str, Any]) -> dict[str, float]:
+    """``tc_elastic_fraction`` = tc_elastic_collisions / collisions and
+    ``bookkeeping_fraction`` = 1 - collisions / events, from a summary's (or the counters')
+    counts since t = 0; NaN when the denominator is 0."""
+    collisions = counts.get("collisions", 0) or 0
+    events = counts.get("events", 0) or 0
+    tc = counts.get("tc_elastic_collisions", 0) or 0
+    return {
+        "tc_elastic_fraction": tc / collisions if collisions > 0 else math.nan,
+        "bookkeeping_fraction": 1.0 - collisions / events if events > 0 else math.nan,
+    }

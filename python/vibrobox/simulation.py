@@ -25,6 +25,7 @@ from vibrobox.config import Config
 from vibrobox.config.engine_keys import engine_config_error
 from vibrobox.errors import CheckpointError, EngineError, StallError
 from vibrobox.io.atomic import write_bytes
+from vibrobox.observables import derived_fractions
 from vibrobox.result import Result, profile_frames, py_scalar, snapshot_dict, timeseries_frame
 
 __all__ = ["CheckpointWarning", "ProgressCallback", "Result", "Simulation"]
@@ -449,6 +450,7 @@ class Simulation:
             snapshots = [snapshot_dict(s) for s in self._engine.snapshots()]
             counters = {k: int(v) for k, v in self._engine.counters().items()}
         wall = self._wall_seconds
+        summary.update(derived_fractions(summary))
         summary.update(
             wall_seconds=wall,
             collisions_per_second=counters.get("collisions", 0) / wall if wall > 0 else 0.0,

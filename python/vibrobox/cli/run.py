@@ -43,9 +43,15 @@ from vibrobox.cli.progress import RunProgress, duration
 from vibrobox.config import Config
 from vibrobox.errors import CheckpointError, ConfigError, EngineError, OutputExistsError
 from vibrobox.io.atomic import make_dirs, write_text
-from vibrobox.observables import SUMMARY, count_names, mean_names, value_names
+from vibrobox.observables import (
+    RESTING_FRACTION,
+    SUMMARY,
+    count_names,
+    mean_names,
+    value_names,
+)
 
-__all__ = ["CHECKPOINT_NAME", "RESUME_NAME", "run"]
+__all__ = ["CHECKPOINT_NAME", "RESUME_NAME", "resting_warning", "run"]
 
 #: The checkpoint's file name inside a work directory.
 CHECKPOINT_NAME = "checkpoint.vbx"
@@ -198,6 +204,7 @@ def run(
         where, error = _write(result, work, carry=carry)
         if not quiet:
             OUT.print(_summary_table(result.summary))
+        _warn_if_resting(result)
         kept = f"; the previous results in {dest} are untouched" if work != dest else ""
         if not (where / CHECKPOINT_NAME).is_file():
             # The work directory refused the checkpoint: put one beside the partial results.
@@ -227,6 +234,7 @@ def run(
     if not quiet:
         OUT.print(_summary_table(result.summary))
         OUT.print(f"results written to {where}")
+    _warn_if_resting(result)
     if result.config.output.movie:
         from vibrobox.cli.movie import make_movie
 
@@ -236,6 +244,34 @@ def run(
     if error is not None:
         _fallback_message(dest, where, error)
         raise typer.Exit(EXIT_ENGINE)
+
+
+def resting_warning(summary: dict[str, Any], cfg: Config) -> str | None:
+    """The paragraph ``vibrobox run`` prints when more than half of a run's collisions were made
+    elastic by the TC model (``tc_elastic_fraction`` > :data:`RESTING_FRACTION`), else None."""
+    fraction = summary.get("tc_elastic_fraction")
+    if not isinstance(fraction, float) or not fraction > RESTING_FRACTION:
+        return None
+    t_c = cfg.collisions.contact_time
+    return (
+        f"warning: the bed is resting: {100 * fraction:.1f} % of its collisions "
+        f"({summary.get('tc_elastic_collisions')} of {summary.get('collisions')}) were made "
+        f"elastic by the TC model (collisions.contact_time = {t_c:g} s). Grains lying on a "
+        f"wall or on each other collide again within t_c of their last collision, so t_c, not "
+        f"the restitution law, sets what happens: the engine processes of order N / t_c "
+        f"events per simulated second, and these results depend on t_c by construction. To "
+        f"fluidise the bed, drive it harder (a larger Gamma = 16 A f^2 / g: raise "
+        f"piston.amplitude or piston.frequency, so that the bed leaves the piston every "
+        f"period) or make it less dissipative (collisions.restitution closer to 1); a larger "
+        f"collisions.contact_time, if the physics allows it, makes such a run cheaper but no "
+        f"less t_c-dependent; or run it shorter. See docs/model.md, \"The resting regime and "
+        f"its cost\".")
+
+
+def _warn_if_resting(result: Any) -> None:
+    text = resting_warning(result.summary, result.config)
+    if text is not None:
+        ERR.print(text, style="yellow", markup=False, highlight=False, soft_wrap=True)
 
 
 def _destination(work: Path) -> tuple[Path, bool]:
