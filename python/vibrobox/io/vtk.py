@@ -13,23 +13,30 @@ back. Two encodings, chosen with ``output.snapshot_format``:
 Both carry the same values bit for bit. :func:`read_vtp` also reads VTK's zlib-compressed
 inline form (UInt32 or UInt64 headers), so files re-saved by ParaView can be read back.
 
-Coordinates: the simulation is 2D in the (x, z) plane, z up. VTK points are written as
+Coordinates, 2D: the simulation is in the (x, z) plane, z up. VTK points are written as
 (x, z, 0): the simulation's height becomes VTK's y axis and VTK's z is always 0, so the picture
 appears upright in the x-y plane of either viewer. Velocities are written the same way,
 (vx, vz, 0), and ``omega`` (counter-clockwise positive in the x-z plane as drawn) is the rotation
 rate about VTK's +z axis, which points out of that picture.
 
+Coordinates, 3D (a snapshot with ``y``): points are (x, y, z) as they are, so height is VTK's z
+axis; velocities (vx, vy, vz); ``omega`` is the angular velocity vector, 3 components, which
+OVITO maps to its ``Angular Velocity`` property. A file is 3D exactly when its ``omega`` has
+3 components, which is how :class:`Frames` tells them apart.
+
 Files, per frame k (four digits):
 
 - ``snapshots/frame_k.vtp``: the disks, one vertex cell each. The points array is named
   ``Points``; point data ``id`` (Int32), ``radius`` (Float64, [m]), ``v`` (Float64, 3 components,
-  [m/s]) and ``omega`` (Float64, [rad/s]). OVITO maps ``id``, ``radius`` and ``v`` to its
-  ``Particle Identifier``, ``Radius`` and ``Velocity`` properties and keeps ``omega`` by name.
+  [m/s]) and ``omega`` (Float64, [rad/s]; 3 components in 3D). OVITO maps ``id``, ``radius``
+  and ``v`` to its ``Particle Identifier``, ``Radius`` and ``Velocity`` properties, keeps a 2D
+  ``omega`` by name and maps a 3D one to ``Angular Velocity``.
   Field data ``TimeValue`` holds the frame's time [s]; it follows the ``<Piece>``, because
   OVITO does not recognise a file with anything before it.
-- ``snapshots/walls_k.vtp``: two line segments across the box width, cell 0 at the piston's
-  (or bottom wall's) height and cell 1 at the lid's (or top wall's); cell data ``wall``
-  (0 = piston, 1 = lid) and ``height`` [m]. Absent for a box periodic in z.
+- ``snapshots/walls_k.vtp``: two line segments across the box width (in 3D two rectangles
+  covering the box's L_x x L_y cross-section), cell 0 at the piston's (or bottom wall's) height
+  and cell 1 at the lid's (or top wall's); cell data ``wall`` (0 = piston, 1 = lid) and
+  ``height`` [m]. Absent for a box periodic in z.
 
 ``snapshots.pvd`` lists the particle frames with their times (one data set per time, so OVITO
 and ParaView count one frame per snapshot); ``walls.pvd`` lists the walls the same way.
@@ -104,12 +111,12 @@ def _array(name: str, values: np.ndarray, fmt: Format, components: int = 1,
 
 def _polydata(fmt: Format, n_points: int, points: np.ndarray, *, field: str = "",
               point_data: str = "", cell_data: str = "", verts: int = 0,
-              lines: np.ndarray | None = None) -> str:
+              lines: np.ndarray | None = None, polys: np.ndarray | None = None) -> str:
     header = 'byte_order="LittleEndian"'
     if fmt == "binary":
         header += ' header_type="UInt64"'
     cells = ""
-    n_lines = 0
+    n_lines = n_polys = 0
     if verts:
         idx = np.arange(verts, dtype=np.int32)
         cells += ("<Verts>\n" + _array("connectivity", idx, fmt, per_line=16)
@@ -119,12 +126,17 @@ def _polydata(fmt: Format, n_points: int, points: np.ndarray, *, field: str = ""
         cells += ("<Lines>\n" + _array("connectivity", lines.ravel(), fmt, per_line=16)
                   + _array("offsets", 2 * np.arange(1, n_lines + 1, dtype=np.int32), fmt,
                            per_line=16) + "</Lines>\n")
+    if polys is not None:
+        n_polys, corners = polys.shape
+        cells += ("<Polys>\n" + _array("connectivity", polys.ravel(), fmt, per_line=16)
+                  + _array("offsets", corners * np.arange(1, n_polys + 1, dtype=np.int32), fmt,
+                           per_line=16) + "</Polys>\n")
     return (
         '<?xml version="1.0"?>\n'
         f'<VTKFile type="PolyData" version="1.0" {header}>\n'
         "<PolyData>\n"
         f'<Piece NumberOfPoints="{n_points}" NumberOfVerts="{verts}" '
-        f'NumberOfLines="{n_lines}" NumberOfStrips="0" NumberOfPolys="0">\n'
+        f'NumberOfLines="{n_lines}" NumberOfStrips="0" NumberOfPolys="{n_polys}">\n'
         f"{point_data}"
         f"{cell_data}"
         "<Points>\n" + _array("Points", points, fmt, 3, per_line=3) + "</Points>\n"
@@ -147,44 +159,61 @@ def particles_vtp(snapshot: Mapping[str, Any], radius: float, fmt: Format = "bin
     """The disks of one snapshot as VTK PolyData text.
 
     Args:
-        snapshot: ``x``, ``z``, ``vx``, ``vz``, ``omega`` arrays of equal length [SI]; ``time``
-            [s], if present, is written as the field ``TimeValue``.
+        snapshot: ``x``, ``z``, ``vx``, ``vz``, ``omega`` arrays of equal length [SI]; in 3D
+            also ``y`` and ``vy``, and ``omega`` of shape (N, 3); ``time`` [s], if present, is
+            written as the field ``TimeValue``.
         radius: disk radius d/2 [m].
         fmt: ``"binary"`` or ``"ascii"``.
     """
-    x, z, vx, vz, omega = (np.asarray(snapshot[k], dtype=np.float64).ravel()
-                           for k in ("x", "z", "vx", "vz", "omega"))
-    n = x.size
-    if not all(a.size == n for a in (z, vx, vz, omega)):
+    three_d = snapshot.get("y") is not None
+    names = ("x", "y", "z", "vx", "vy", "vz") if three_d else ("x", "z", "vx", "vz")
+    columns = [np.asarray(snapshot[k], dtype=np.float64).ravel() for k in names]
+    n = columns[0].size
+    omega = np.asarray(snapshot["omega"], dtype=np.float64)
+    omega = omega.reshape(-1, 3) if three_d else omega.ravel()
+    if not all(a.size == n for a in columns) or len(omega) != n:
         raise ValueError("snapshot arrays differ in length")
-    zeros = np.zeros(n)
+    if three_d:
+        points, velocity = np.column_stack(columns[:3]), np.column_stack(columns[3:])
+    else:
+        zeros = np.zeros(n)
+        points = np.column_stack([columns[0], columns[1], zeros])
+        velocity = np.column_stack([columns[2], columns[3], zeros])
     point_data = (
         '<PointData Scalars="radius" Vectors="v">\n'
         + _array("id", np.arange(n, dtype=np.int32), fmt, per_line=16)
         + _array("radius", np.full(n, float(radius)), fmt)
-        + _array("v", np.column_stack([vx, vz, zeros]), fmt, 3, per_line=3)
-        + _array("omega", omega, fmt)
+        + _array("v", velocity, fmt, 3, per_line=3)
+        + (_array("omega", omega, fmt, 3, per_line=3) if three_d else _array("omega", omega, fmt))
         + "</PointData>\n"
     )
     time = snapshot.get("time")
-    return _polydata(fmt, n, np.column_stack([x, z, zeros]),
+    return _polydata(fmt, n, points,
                      field=_time_field(None if time is None else float(time), fmt),
                      point_data=point_data, verts=n)
 
 
 def walls_vtp(piston_z: float, lid_z: float, width: float, fmt: Format = "binary",
-              time: float | None = None) -> str:
-    """The piston (or bottom wall) and the lid (or top wall) as two horizontal line segments
-    from x = 0 to x = ``width``: cell 0 the piston, cell 1 the lid."""
+              time: float | None = None, depth: float | None = None) -> str:
+    """The piston (or bottom wall) and the lid (or top wall): cell 0 the piston, cell 1 the lid.
+
+    2D (``depth`` None): two horizontal line segments from x = 0 to x = ``width``, at VTK
+    height y. 3D: two rectangles [0, ``width``] x [0, ``depth``] at VTK height z."""
     heights = np.array([piston_z, lid_z], dtype=np.float64)
-    points = np.array([[0.0, piston_z, 0.0], [width, piston_z, 0.0],
-                       [0.0, lid_z, 0.0], [width, lid_z, 0.0]], dtype=np.float64)
     cell_data = (
         '<CellData Scalars="wall">\n'
         + _array("wall", np.array([WALL_PISTON, WALL_LID], dtype=np.int32), fmt)
         + _array("height", heights, fmt)
         + "</CellData>\n"
     )
+    if depth is not None:
+        points = np.array([[x, y, h] for h in (piston_z, lid_z)
+                           for x, y in ((0.0, 0.0), (width, 0.0), (width, depth), (0.0, depth))],
+                          dtype=np.float64)
+        return _polydata(fmt, 8, points, field=_time_field(time, fmt), cell_data=cell_data,
+                         polys=np.array([[0, 1, 2, 3], [4, 5, 6, 7]], dtype=np.int32))
+    points = np.array([[0.0, piston_z, 0.0], [width, piston_z, 0.0],
+                       [0.0, lid_z, 0.0], [width, lid_z, 0.0]], dtype=np.float64)
     return _polydata(fmt, 4, points, field=_time_field(time, fmt), cell_data=cell_data,
                      lines=np.array([[0, 1], [2, 3]], dtype=np.int32))
 
@@ -214,13 +243,15 @@ def pvd(entries: Sequence[PvdEntry]) -> str:
 
 def write_snapshots(out_dir: Path, snapshots: Sequence[Mapping[str, Any]], *, diameter: float,
                     width: float, lid_height: float | None,
-                    fmt: Format = "binary") -> list[Path]:
+                    fmt: Format = "binary", depth: float | None = None) -> list[Path]:
     """Write the ``snapshots/`` frames, ``snapshots.pvd`` and ``walls.pvd`` into ``out_dir``.
 
     Args:
-        snapshots: dicts with ``x``, ``z``, ``vx``, ``vz``, ``omega``, ``time``, ``piston_z``.
+        snapshots: dicts with ``x``, ``z``, ``vx``, ``vz``, ``omega``, ``time``, ``piston_z``
+            (in 3D also ``y``, ``vy``, and ``omega`` of shape (N, 3)).
         diameter: disk diameter [m].
         width: box width [m].
+        depth: box depth L_y [m] in 3D (the walls are then rectangles), None in 2D.
         lid_height: height of the lid (or top wall) [m]; None for a box periodic in z, which
             has neither piston nor lid (and so no ``walls.pvd``).
         fmt: ``"binary"`` (the default) or ``"ascii"``.
@@ -249,7 +280,8 @@ def write_snapshots(out_dir: Path, snapshots: Sequence[Mapping[str, Any]], *, di
         frames.append(PvdEntry(t, put(f"frame_{k:04d}.vtp", particles_vtp(snap, diameter / 2,
                                                                           fmt))))
         if lid_height is not None:
-            text = walls_vtp(float(snap["piston_z"]), lid_height, width, fmt, time=t)
+            text = walls_vtp(float(snap["piston_z"]), lid_height, width, fmt, time=t,
+                             depth=depth)
             walls.append(PvdEntry(t, put(f"walls_{k:04d}.vtp", text)))
     for name, entries in (("snapshots.pvd", frames), ("walls.pvd", walls)):
         if entries:
@@ -401,6 +433,8 @@ class Frames:
         points = arrays["Points"].reshape(-1, 3)
         n = len(points)
         v = arrays.get("v", np.full((n, 3), math.nan)).reshape(-1, 3)
+        omega = arrays.get("omega", np.full(n, math.nan))
+        three_d = omega.ndim == 2 and omega.shape[1] == 3
         heights: dict[str, float | None] = {"piston": None, "lid": None}
         if chosen.time in self._walls:
             walls = _read_file(d / self._walls[chosen.time])
@@ -411,8 +445,12 @@ class Frames:
                 file = self._legacy.get((chosen.time, part))
                 if file is not None:
                     heights[name] = float(_read_file(d / file)["Points"].reshape(-1, 3)[0, 1])
-        return {"x": points[:, 0], "z": points[:, 1], "vx": v[:, 0], "vz": v[:, 1],
-                "omega": arrays.get("omega", np.full(n, math.nan)),
+        if three_d:
+            coords: dict[str, Any] = {"x": points[:, 0], "y": points[:, 1], "z": points[:, 2],
+                                      "vx": v[:, 0], "vy": v[:, 1], "vz": v[:, 2]}
+        else:
+            coords = {"x": points[:, 0], "z": points[:, 1], "vx": v[:, 0], "vz": v[:, 1]}
+        return {**coords, "omega": omega, "dimensions": 3 if three_d else 2,
                 "id": arrays.get("id", np.arange(n)),
                 "radius": arrays.get("radius", np.full(n, math.nan)),
                 "time": chosen.time, "piston_z": heights["piston"], "lid_z": heights["lid"]}
@@ -440,6 +478,7 @@ def read_frame(out_dir: str | Path, frame: int = -1) -> dict[str, Any]:
     Returns:
         ``x``, ``z`` (disk centres [m]), ``vx``, ``vz`` [m/s], ``omega`` [rad/s], ``id``,
         ``radius`` [m], ``time`` [s], ``piston_z`` and ``lid_z`` (heights of the piston and the
-        lid [m], None when absent).
+        lid [m], None when absent), ``dimensions`` (2, or 3 when ``omega`` has 3 components);
+        in 3D also ``y`` and ``vy``, and ``omega`` of shape (N, 3).
     """
     return Frames(out_dir)[frame]

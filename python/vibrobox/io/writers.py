@@ -198,7 +198,8 @@ def _write_files(result: Result, out: Path) -> None:
     result.profiles_phase.to_parquet(out / "profiles_phase.parquet", index=False)
     lid = None if cfg.boundary.z == "periodic" else cfg.resolved.height
     write_snapshots(out, result.snapshots, diameter=cfg.system.diameter,
-                    width=cfg.system.width, lid_height=lid, fmt=cfg.output.snapshot_format)
+                    width=cfg.system.width, lid_height=lid, fmt=cfg.output.snapshot_format,
+                    depth=cfg.resolved.depth)
 
 
 def write_result(result: Result, out_dir: str | Path, *, force: bool = False,
