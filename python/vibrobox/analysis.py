@@ -1,5 +1,14 @@
 """Analysis of sweep results: scaling exponents, pressure maxima, profiles, snapshots, and the
-convergence of time averages with measurement length.
+convergence of time averages with measurement length (docs/analysis.md lists every helper with
+an example). A run directory is read back whole by ``vb.load_run(DIR)``, a sweep's table by
+``vb.load_sweep(DIR)``.
+
+- :func:`fit_power_law`, :func:`fit_exponents`: the exponents theta of X ~ V^theta.
+- :func:`pressure_maxima`: where P(n) peaks, per frequency.
+- :func:`read_profiles`, :func:`read_snapshot`: one point's profiles and snapshots.
+- :func:`horizontal_uniformity`: how uniform the bed is across the box (clusters).
+- :func:`convergence_table`, :func:`transient_table`: how long the measurement and the warm-up
+  must be, from one long run's time series.
 
 How the exponents are fitted (SPEC §3, paper Fig. 4): at fixed n (and whatever else is held
 fixed), ln X = theta ln V + c by ordinary least squares over the frequencies, for
@@ -157,7 +166,9 @@ def pressure_maxima(table: pd.DataFrame, *, by: Sequence[str] = ("piston.frequen
 
 
 def read_profiles(point_dir: str | Path) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The time-averaged and the phase-resolved height profiles of one point."""
+    """The time-averaged and the phase-resolved height profiles of one point (or run)
+    directory: ``profiles.parquet`` (``z`` [m], ``density`` [1/m^2], ``kinetic_energy`` [J
+    per disk]) and ``profiles_phase.parquet`` (the same with ``phase``, long form)."""
     d = Path(point_dir)
     return pd.read_parquet(d / "profiles.parquet"), pd.read_parquet(d / "profiles_phase.parquet")
 
