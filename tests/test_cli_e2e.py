@@ -20,6 +20,7 @@ from support import ROOT, cli_env, requires_core, run_cli
 
 import vibrobox as vb
 from vibrobox._compat import tomllib
+from vibrobox.config.features import engine_features, features_used
 from vibrobox.io.writers import OUTPUT_FILES
 
 pytestmark = requires_core
@@ -29,11 +30,18 @@ EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
 
 def test_there_are_examples() -> None:
     assert {p.name for p in EXAMPLES} >= {"paper_bed.toml", "fig3_rv.toml", "fig3_r07.toml",
-                                          "elastic_periodic.toml"}
+                                          "elastic_periodic.toml", "bed_3d.toml",
+                                          "sine_bed.toml"}
 
 
 @pytest.mark.parametrize("example", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_example_runs_and_writes_every_file(example: Path, tmp_path: Path) -> None:
+    # An example of engine v2 (examples/bed_3d.toml, sine_bed.toml) waits for its feature.
+    missing = [f for f in features_used(vb.Config.from_toml(example).engine_config())
+               if f not in engine_features()]
+    if missing:
+        pytest.skip(f"this build of the engine lacks {', '.join(missing)} (vibrobox._core "
+                    f"refuses its engine config fields); the example runs once it has them")
     out = tmp_path / "out"
     proc = run_cli("run", str(example), "--out", str(out), "--quiet", timeout=240)
     assert proc.returncode == 0, proc.stderr + proc.stdout

@@ -25,6 +25,7 @@ __all__ = [
     "derived_fractions",
     "mean_names",
     "summary_keys",
+    "unit_in",
     "value_names",
 ]
 
@@ -137,3 +138,20 @@ def derived_fractions(counts: dict[str, Any]) -> dict[str, float]:
         "tc_elastic_fraction": tc / collisions if collisions > 0 else math.nan,
         "bookkeeping_fraction": 1.0 - collisions / events if events > 0 else math.nan,
     }
+
+
+#: How a unit per length of a 2D box reads in a 3D box, where the same quantity is per area
+#: (pressures: force per unit width, N/m, in 2D; per unit area, N/m^2, in 3D) or per volume.
+_UNITS_3D = {"N/m": "N/m^2", "1/m^2": "1/m^3"}
+
+
+def unit_in(name: str, dimensions: int = 2) -> str:
+    """The unit of summary value ``name`` (or its ``_err`` twin) in a box of ``dimensions``:
+    the engine's (``_core.observables()``, the 2D one) in 2D; in 3D a pressure's N/m is N/m^2.
+
+    Raises:
+        KeyError: ``name`` is not in the summary.
+    """
+    base = name[:-4] if name.endswith("_err") and name not in SUMMARY else name
+    unit = SUMMARY[base].unit
+    return _UNITS_3D.get(unit, unit) if dimensions == 3 else unit

@@ -40,7 +40,8 @@ class Result:
         profiles_phase: phase-resolved profiles in long form: ``phase``, ``z``, ``density``,
             ``kinetic_energy`` (empty when the run has no phase bins).
         snapshots: the snapshots taken at ``config.resolved.snapshot_times``, each a dict with
-            ``x``, ``z``, ``vx``, ``vz``, ``omega`` (numpy arrays) and ``time``, ``piston_z``.
+            ``x``, ``z``, ``vx``, ``vz``, ``omega`` (numpy arrays) and ``time``, ``piston_z``; in
+            3D also ``y`` and ``vy``, and ``omega`` is the angular velocity vector, shape (N, 3).
         counters: the engine's event counters at the end of the run.
         stopped_by: ``"SIGINT"`` or ``"SIGTERM"`` when a signal stopped the run early, else
             None.
@@ -77,10 +78,22 @@ def py_scalar(value: Any) -> Any:
 
 
 _SNAPSHOT_ARRAYS = ("x", "z", "vx", "vz", "omega")
+#: The arrays a 3D snapshot has besides those.
+_SNAPSHOT_ARRAYS_3D = ("y", "vy")
+
+
+def _snapshot_arrays(raw: Mapping[str, Any]) -> tuple[str, ...]:
+    """The arrays of a snapshot: a 3D one (with ``y``) also has ``y`` and ``vy``."""
+    return _SNAPSHOT_ARRAYS + (_SNAPSHOT_ARRAYS_3D if raw.get("y") is not None else ())
 
 
 def snapshot_dict(raw: Mapping[str, Any]) -> dict[str, Any]:
-    snap: dict[str, Any] = {k: np.asarray(raw[k], dtype=np.float64) for k in _SNAPSHOT_ARRAYS}
+    """An engine snapshot as float64 numpy arrays (in 3D ``omega`` of shape (N, 3)) and
+    ``time``, ``piston_z``."""
+    snap: dict[str, Any] = {k: np.asarray(raw[k], dtype=np.float64)
+                            for k in _snapshot_arrays(raw)}
+    if "y" in snap:
+        snap["omega"] = snap["omega"].reshape(-1, 3)
     snap["time"] = float(raw["time"])
     snap["piston_z"] = float(raw["piston_z"])
     return snap
@@ -205,7 +218,7 @@ def _read_snapshots(d: Path) -> list[dict[str, Any]]:
         out = []
         for f in frames:
             snap: dict[str, Any] = {k: np.asarray(f[k], dtype=np.float64)
-                                    for k in _SNAPSHOT_ARRAYS}
+                                    for k in _snapshot_arrays(f)}
             snap["time"] = float(f["time"])
             snap["piston_z"] = math.nan if f["piston_z"] is None else float(f["piston_z"])
             out.append(snap)

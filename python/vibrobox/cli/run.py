@@ -45,9 +45,9 @@ from vibrobox.errors import CheckpointError, ConfigError, EngineError, OutputExi
 from vibrobox.io.atomic import make_dirs, write_text
 from vibrobox.observables import (
     RESTING_FRACTION,
-    SUMMARY,
     count_names,
     mean_names,
+    unit_in,
     value_names,
 )
 
@@ -203,7 +203,7 @@ def run(
         carry = [f for f in (checkpoint, work / RESUME_NAME) if f.is_file()]
         where, error = _write(result, work, carry=carry)
         if not quiet:
-            OUT.print(_summary_table(result.summary))
+            OUT.print(_summary_table(result.summary, result.config.system.dimensions))
         _warn_if_resting(result)
         kept = f"; the previous results in {dest} are untouched" if work != dest else ""
         if not (where / CHECKPOINT_NAME).is_file():
@@ -232,7 +232,7 @@ def run(
         elif checkpoint.exists():
             checkpoint.unlink()
     if not quiet:
-        OUT.print(_summary_table(result.summary))
+        OUT.print(_summary_table(result.summary, result.config.system.dimensions))
         OUT.print(f"results written to {where}")
     _warn_if_resting(result)
     if result.config.output.movie:
@@ -380,10 +380,14 @@ def _dry_run(cfg: Config, out: Path | None, *, debug: bool) -> None:
     table.add_column("value", justify="right")
     rows: list[tuple[str, str]] = [
         ("particles N", f"{r.particles}"),
-        ("layers n = N d / L", f"{r.layers:.4g}"),
+        *([("dimensions", "3 (spheres)"), ("box L_x x L_y [m]",
+                                            f"{cfg.system.width:.4g} x {r.depth or 0:.4g}")]
+          if r.dimensions == 3 else []),
+        ("layers n = N d / L" if r.dimensions == 2 else "layers n = N d^2 / (L_x L_y)",
+         f"{r.layers:.4g}"),
         ("rest height h0 [m]", f"{r.rest_height:.4g}"),
         ("lid / box height h [m]", f"{r.height:.4g}"),
-        ("area fraction", f"{r.area_fraction:.4g}"),
+        ("area fraction" if r.dimensions == 2 else "volume fraction", f"{r.area_fraction:.4g}"),
         ("piston", f"amplitude {r.amplitude:.4g} m, period {r.period:.4g} s"
          if r.has_piston and r.period is not None else "none"),
         ("warm-up [s]", f"{r.warmup_seconds:.6g}"),
@@ -429,7 +433,9 @@ def _dry_run(cfg: Config, out: Path | None, *, debug: bool) -> None:
               else "no --out given: output directory not checked", soft_wrap=True)
 
 
-def _summary_table(summary: dict[str, Any]) -> Table:
+def _summary_table(summary: dict[str, Any], dimensions: int = 2) -> Table:
+    """The end-of-run table: each mean with its error, then the counts and values, with their
+    units for a box of ``dimensions`` (pressures per length in 2D, per area in 3D)."""
     table = Table(title="summary", show_header=True, header_style="bold")
     table.add_column("observable")
     table.add_column("mean", justify="right")
@@ -437,12 +443,12 @@ def _summary_table(summary: dict[str, Any]) -> Table:
     for key in mean_names():
         if key in summary:
             err = summary.get(f"{key}_err")
-            table.add_row(escape(f"{key} [{SUMMARY[key].unit}]"), f"{summary[key]:.5g}",
+            table.add_row(escape(f"{key} [{unit_in(key, dimensions)}]"), f"{summary[key]:.5g}",
                           f"{err:.2g}" if isinstance(err, (int, float)) else "")
     for key in count_names() + value_names():
         if key in summary:
             value = summary[key]
-            unit = SUMMARY[key].unit
+            unit = unit_in(key, dimensions)
             label = f"{key} [{unit}]" if unit else key
             table.add_row(escape(label), f"{value:.5g}" if isinstance(value, float)
                           else str(value), "")
