@@ -50,7 +50,7 @@ def write(tmp_path, snaps, fmt, depth=DEPTH, lid=LID):
     return out
 
 
-def check_ovito_3d(out, snaps) -> None:
+def check_ovito_3d(out, snaps, radius: float = DIAMETER / 2) -> None:
     pipeline = import_file(str(out / "snapshots.pvd"))
     assert pipeline.source.num_frames == len(snaps)
     for k, snap in enumerate(snaps):
@@ -66,10 +66,11 @@ def check_ovito_3d(out, snaps) -> None:
         assert omega.component_names == ("X", "Y", "Z")
         np.testing.assert_array_equal(omega, snap["omega"])
         np.testing.assert_array_equal(p.identifiers, np.arange(n))
-        np.testing.assert_array_equal(p["Radius"], np.full(n, DIAMETER / 2, dtype=np.float32))
+        np.testing.assert_array_equal(p["Radius"], np.full(n, radius, dtype=np.float32))
 
 
-def check_vtk_3d(out, snaps, lid=LID) -> None:
+def check_vtk_3d(out, snaps, lid=LID, *, width: float = WIDTH, depth: float = DEPTH,
+                 radius: float = DIAMETER / 2) -> None:
     entries = read_pvd(out / "snapshots.pvd")
     assert [e.time for e in entries] == [s["time"] for s in snaps]
     for entry, snap in zip(entries, snaps, strict=True):
@@ -83,8 +84,7 @@ def check_vtk_3d(out, snaps, lid=LID) -> None:
         np.testing.assert_array_equal(vtk_array(data, "point", "omega").reshape(-1, 3),
                                       snap["omega"])
         assert data.GetPointData().GetArray("omega").GetNumberOfComponents() == 3
-        np.testing.assert_array_equal(vtk_array(data, "point", "radius"),
-                                      np.full(n, DIAMETER / 2))
+        np.testing.assert_array_equal(vtk_array(data, "point", "radius"), np.full(n, radius))
         assert vtk_array(data, "field", "TimeValue").tolist() == [snap["time"]]
     walls = read_pvd(out / "walls.pvd")
     for entry, snap in zip(walls, snaps, strict=True):
@@ -94,7 +94,7 @@ def check_vtk_3d(out, snaps, lid=LID) -> None:
         assert vtk_array(data, "cell", "wall").tolist() == [0, 1]
         assert vtk_array(data, "cell", "height").tolist() == heights
         points = vtk_to_numpy(data.GetPoints().GetData())
-        corners = [[0.0, 0.0], [WIDTH, 0.0], [WIDTH, DEPTH], [0.0, DEPTH]]
+        corners = [[0.0, 0.0], [width, 0.0], [width, depth], [0.0, depth]]
         for cell, h in enumerate(heights):
             ids = [data.GetCell(cell).GetPointId(i) for i in range(4)]
             assert data.GetCell(cell).GetNumberOfPoints() == 4
