@@ -219,3 +219,17 @@ def test_an_engine_without_a_feature_refuses_it_naming_the_key(feature: str) -> 
     assert keys_of(err) == [key] and "does not support it yet" in str(err)
     with pytest.raises(vb.ConfigError, match=key.replace(".", r"\.")):
         vb.Simulation(cfg)
+
+
+def test_the_sweep_table_gives_the_peaks_of_the_waveform_in_use() -> None:
+    from vibrobox.sweep.table import parameters
+
+    a, f, g = 0.025, 20.0, 9.8
+    sine = parameters(Config.from_dict({"piston": {"waveform": "sine"}}))
+    assert sine["piston_speed"] == pytest.approx(math.pi * a * f, rel=1e-15)
+    assert sine["gamma"] == pytest.approx(0.5 * a * (2 * math.pi * f) ** 2 / g, rel=1e-15)
+    two = parameters(Config.default())
+    # Bit for bit what the table gave before the sine existed.
+    assert two["piston_speed"] == 4 * a * f
+    assert two["piston_acceleration"] == 16 * a * f**2
+    assert two["gamma"] == 16 * a * f**2 / g

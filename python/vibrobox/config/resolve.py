@@ -281,7 +281,7 @@ def _piston_peaks(cfg: Config, piston: _Piston) -> dict[str, float]:
     if cfg.piston.waveform == "sine":  # z = -(A/2)(1 + cos 2 pi f t)
         return {"piston_speed": math.pi * a * f,
                 "piston_acceleration": 0.5 * a * (2 * math.pi * f) ** 2}
-    return {"piston_speed": 4 * a * f, "piston_acceleration": 16 * a * f * f}
+    return {"piston_speed": 4 * a * f, "piston_acceleration": 16 * a * f**2}
 
 
 def _check_without_piston(cfg: Config, piston: _Piston) -> None:

@@ -92,9 +92,11 @@ def parameters(cfg: Config) -> dict[str, Any]:
         "run.watchdog_seconds": run.watchdog_seconds,
         "output.snapshots": cfg.output.snapshots, "output.profile_bins": cfg.output.profile_bins,
         "rest_height": r.rest_height, "area_fraction": r.area_fraction,
-        "piston_speed": 4 * r.amplitude * p.frequency,
-        "piston_acceleration": 16 * r.amplitude * p.frequency**2,
-        "gamma": (16 * r.amplitude * p.frequency**2 / s.gravity) if s.gravity else math.nan,
+        # Of the waveform in use: 4 A f and 16 A f^2 (two parabolas), pi A f and (A/2)(2 pi f)^2
+        # (sine).
+        "piston_speed": r.piston_speed,
+        "piston_acceleration": r.piston_acceleration,
+        "gamma": (r.piston_acceleration / s.gravity) if s.gravity else math.nan,
     }
     for wall in ("piston", "lid"):
         for key in ("law", "r0", "v0", "restitution", "tangential_restitution"):
