@@ -388,11 +388,11 @@ def _dry_run(cfg: Config, out: Path | None, *, debug: bool) -> None:
         ("rest height h0 [m]", f"{r.rest_height:.4g}"),
         ("lid / box height h [m]", f"{r.height:.4g}"),
         ("area fraction" if r.dimensions == 2 else "volume fraction", f"{r.area_fraction:.4g}"),
-        ("piston", f"{r.waveform}, amplitude {r.amplitude:.4g} m, period {r.period:.4g} s, "
-                   f"V = {r.piston_speed:.4g} m/s"
-         + (f", Gamma = {r.piston_acceleration / cfg.system.gravity:.4g}"
-            if cfg.system.gravity else "")
+        ("piston", f"{r.waveform}, amplitude {r.amplitude:.4g} m, period {r.period:.4g} s"
          if r.has_piston and r.period is not None else "none"),
+        *([("peak speed V [m/s]", f"{r.piston_speed:.4g}")] if r.has_piston else []),
+        *([("Gamma", f"{r.piston_acceleration / cfg.system.gravity:.4g}")]
+          if r.has_piston and cfg.system.gravity else []),
         ("warm-up [s]", f"{r.warmup_seconds:.6g}"),
         ("measurement [s]", f"{r.measure_seconds:.6g}"),
         ("end time [s]", f"{r.end_time:.6g}"),
