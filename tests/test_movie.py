@@ -147,3 +147,20 @@ def test_output_movie_renders_after_the_run(tmp_path: Path) -> None:
     assert movie.is_file() and movie.stat().st_size > 0
     assert f"movie written to {movie}" in done.stdout
     assert "movie = true" in (out / "config.toml").read_text()
+
+
+def test_without_ffmpeg_the_movie_is_a_gif(run_dir: Path, tmp_path: Path,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    from PIL import Image
+
+    import vibrobox.movie as movie
+
+    monkeypatch.setattr(movie, "ffmpeg_available", lambda: False)
+    seen: list[tuple[int, int]] = []
+    out = movie.render_movie(run_dir, tmp_path / "bed.mp4", width_px=256,
+                             progress=lambda done, total: seen.append((done, total)))
+    assert out == tmp_path / "bed.gif"
+    assert seen == [(k, FRAMES) for k in range(1, FRAMES + 1)]
+    with Image.open(out) as gif:
+        assert gif.n_frames == FRAMES
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bed.gif"]  # no temporary left
