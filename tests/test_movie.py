@@ -164,3 +164,17 @@ def test_without_ffmpeg_the_movie_is_a_gif(run_dir: Path, tmp_path: Path,
     with Image.open(out) as gif:
         assert gif.n_frames == FRAMES
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bed.gif"]  # no temporary left
+
+
+def test_the_top_view_draws_a_snapshot_with_y(run_dir: Path) -> None:
+    """The drawing takes its projection as a parameter: a snapshot with a y coordinate (as a 3D
+    run's will have) is drawn in the top view, x across and y up, without walls."""
+    cfg = vb.Config.from_toml(run_dir / "config.toml")
+    frame = dict(Frames(run_dir)[0])
+    frame["y"] = np.linspace(0.0, cfg.system.width, len(frame["x"]))
+    scene = Scene(cfg, PROJECTIONS["xy"], "speed", 1.0, width_px=320)
+    pixels = scene.draw(frame)
+    assert pixels.shape == (scene.size[1], scene.size[0], 3)
+    assert scene.piston is None and scene.lid is None
+    assert scene.ax.get_ylabel() == "y [m]"
+    assert np.array_equal(scene.disks.get_offsets()[:len(frame["x"]), 1], frame["y"])

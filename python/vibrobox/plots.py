@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from vibrobox.units import label
+from vibrobox.units import label, unit
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -142,9 +142,9 @@ def series(source: Result | str | Path, ax: Axes | None = None, *,
     if measuring.any() and not measuring.all():
         a.axvspan(t[0], t[np.argmax(measuring)], color="0.9", zorder=0, label="warm-up")
     a.set_xlabel(label("time"))
-    units = {label(q).partition(" [")[2] for q in quantities}
-    a.set_ylabel(", ".join(quantities) + (f" [{units.pop()}" if len(units) == 1 and
-                                          "" not in units else ""))
+    units = {_unit_or_blank(q) for q in quantities}
+    common = units.pop() if len(units) == 1 else ""
+    a.set_ylabel(", ".join(quantities) + (f" [{common}]" if common else ""))
     a.grid(alpha=0.3)
     a.legend(fontsize=8, loc="best")
     if name:
@@ -231,6 +231,13 @@ def sweep(source: pd.DataFrame | str | Path, *, x: str, y: str, hue: str | None 
     if name:
         a.set_title(f"{name}: {y} against {x}", fontsize=10)
     return fig
+
+
+def _unit_or_blank(name: str) -> str:
+    try:
+        return unit(name)
+    except KeyError:
+        return ""
 
 
 def _fmt(value: Any) -> str:
