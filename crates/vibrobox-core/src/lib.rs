@@ -22,6 +22,7 @@ pub mod observe;
 pub mod piston;
 pub mod restitution;
 pub mod schema;
+pub mod sine;
 pub mod toi;
 pub mod vec2;
 
@@ -31,3 +32,4 @@ pub use engine::{Counters, Disk, Engine, EventKind};
 pub use error::{Error, Result};
 pub use observe::{Frame, Profiles, TimeSeries};
 pub use restitution::Restitution;
+pub use sine::{toi_disk_sine, Flight, SineContact, SinePiston};
