@@ -26,7 +26,7 @@
 
 use crate::calendar::Calendar;
 use crate::config::EngineConfig;
-use crate::engine::{Engine, Slot, Wall, NO_PARTNER};
+use crate::engine::{Engine, Slot, WallEvent, NO_PARTNER};
 use crate::error::{Error, Result};
 use sha2::{Digest, Sha256};
 
@@ -262,10 +262,10 @@ fn check_slot<C: Calendar>(e: &Engine<C>, i: usize, s: &Slot, stamp: &[u64], now
         return Err(format!("pair event at {} s without a partner", s.pair_time));
     }
     let wall_ok = match s.wall {
-        Wall::None => s.wall_time == f64::INFINITY,
-        Wall::Lid => e.lid_contact.is_some(),
-        Wall::Piston => !matches!(e.bottom, crate::engine::Bottom::Open),
-        Wall::PistonSearch => matches!(e.bottom, crate::engine::Bottom::Piston(_)),
+        WallEvent::None => s.wall_time == f64::INFINITY,
+        WallEvent::Lid => e.lid_contact.is_some(),
+        WallEvent::Piston => !matches!(e.bottom, crate::engine::Bottom::Open),
+        WallEvent::PistonSearch => matches!(e.bottom, crate::engine::Bottom::Piston(_)),
     };
     if !wall_ok {
         return Err(format!("wall event {:?} at {} s does not exist in this box", s.wall, s.wall_time));

@@ -7,12 +7,55 @@
 //! - Energies and profiles are *sampled* at uniformly spaced times (the sample event), so every
 //!   average is a time average, never an event average; samples tied to the piston period also
 //!   give phase-resolved profiles.
+//! - Collision handlers do not touch the sums: they emit an [`ImpactRecord`] (who collided,
+//!   the impulse, the energy lost, TC-elastic or not, the wall's velocity), and
+//!   [`Measurement::record_impact`] files it.
 //! - Each summary value is a function of the block sums; its standard error is the jackknife
 //!   over blocks (leave one block out), which handles ratios such as ΔI = impulse/collisions.
 
+use crate::engine::WallId;
 use crate::vec2::Vec2;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+
+/// Who took part in a collision.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Contact {
+    /// Disks i < j, whose centres were `distance` apart at contact [m].
+    Pair {
+        /// The lower index.
+        i: usize,
+        /// The higher index.
+        j: usize,
+        /// Centre distance at contact [m].
+        distance: f64,
+    },
+    /// Disk i and a wall.
+    Wall {
+        /// The disk.
+        i: usize,
+        /// The wall.
+        wall: WallId,
+    },
+}
+
+/// What one collision did, as the handlers report it to the observers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImpactRecord {
+    /// When [s].
+    pub time: f64,
+    /// Who.
+    pub between: Contact,
+    /// Momentum given to disk i along the contact normal (≥ 0) [kg m/s]; for a wall, minus the
+    /// momentum given to the wall.
+    pub impulse: f64,
+    /// Kinetic energy lost, translational and rotational [J].
+    pub energy_lost: f64,
+    /// Whether the TC model made the collision elastic.
+    pub tc_elastic: bool,
+    /// The wall's velocity along its normal at contact [m/s] (0 for a pair).
+    pub wall_velocity: f64,
+}
 
 /// Sums over one block of the measurement window.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -25,7 +68,7 @@ pub struct BlockSums {
     pub piston_collisions: f64,
     /// Momentum given to the piston [kg m/s].
     pub piston_momentum: f64,
-    /// Work done by the piston on the disks [J].
+    /// Work done by the walls on the disks (only the piston moves, so only it does work) [J].
     pub piston_work: f64,
     /// Energy dissipated in all collisions [J].
     pub dissipated: f64,
@@ -203,6 +246,36 @@ impl Measurement {
         let b = ((t - self.start) / (self.end - self.start) * self.blocks.len() as f64) as usize;
         let last = self.blocks.len() - 1;
         Some(&mut self.blocks[b.min(last)])
+    }
+
+    /// Files one collision into the block that contains it (nothing outside the window).
+    #[inline]
+    pub fn record_impact(&mut self, rec: &ImpactRecord) {
+        let Some(b) = self.block(rec.time) else { return };
+        b.dissipated += rec.energy_lost;
+        b.tc_elastic += rec.tc_elastic as u64 as f64;
+        match rec.between {
+            Contact::Pair { distance, .. } => {
+                b.pair_collisions += 1.0;
+                // r_ij · Δp_i = |r_ij| × (momentum given to i along n̂).
+                b.virial += rec.impulse * distance;
+            }
+            Contact::Wall { wall, .. } => {
+                match wall {
+                    WallId::Piston => {
+                        b.piston_collisions += 1.0;
+                        b.piston_momentum += rec.impulse;
+                    }
+                    WallId::Lid => {
+                        b.lid_collisions += 1.0;
+                        b.lid_momentum += rec.impulse;
+                    }
+                }
+                // Work of the wall on the disk: impulse × wall velocity (SPEC §3, energy
+                // balance); a wall at rest adds an exact zero.
+                b.piston_work += rec.impulse * rec.wall_velocity;
+            }
+        }
     }
 
     /// Adds one sampled disk to the profiles (only call for samples inside the window).

@@ -15,6 +15,7 @@
 //!     3 × 10⁵ for the dense inelastic gas (which by then has cooled by many decades and runs
 //!     slowly). The test checks 10⁵ (5 × 10³ in debug builds, where the O(N²) twin is slow).
 
+use vibrobox_core::engine::WallId;
 use vibrobox_core::{BoundaryZ, Disk, Engine, EngineConfig, EventKind, Neighbours, ReferenceHeap, Restitution};
 
 /// The systems compared: the paper's bed (piston, gravity, r(v)); closed walls with gravity;
@@ -96,8 +97,8 @@ fn kind_index(k: EventKind) -> usize {
     match k {
         EventKind::PairCollision { .. } => 0,
         EventKind::StalePair { .. } => 1,
-        EventKind::LidCollision { .. } => 2,
-        EventKind::PistonCollision { .. } => 3,
+        EventKind::WallCollision { wall: WallId::Lid, .. } => 2,
+        EventKind::WallCollision { wall: WallId::Piston, .. } => 3,
         EventKind::PistonSearch { .. } => 4,
         EventKind::CellCrossing { .. } => 5,
         EventKind::Sample => 6,
@@ -137,8 +138,8 @@ fn cell_grid_matches_all_pairs() {
         // The twin's single cell is crossed only at the periodic faces.
         assert!(ca.cell_crossings > cb.cell_crossings, "{name}: the grid was not exercised");
         // Every kind of physical event the system has appears in the compared stretch.
-        let lids = a.iter().filter(|(_, k)| matches!(k, EventKind::LidCollision { .. })).count();
-        let pistons = a.iter().filter(|(_, k)| matches!(k, EventKind::PistonCollision { .. })).count();
+        let lids = a.iter().filter(|(_, k)| matches!(k, EventKind::WallCollision { wall: WallId::Lid, .. })).count();
+        let pistons = a.iter().filter(|(_, k)| matches!(k, EventKind::WallCollision { wall: WallId::Piston, .. })).count();
         let periodic = cells.config().boundary == BoundaryZ::Periodic;
         assert!(periodic || (lids > 0 && pistons > 0), "{name}: {lids} lid and {pistons} piston collisions");
     }

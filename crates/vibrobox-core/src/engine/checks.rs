@@ -1,0 +1,87 @@
+//! The invariants, verified in O(N) for tests and `--check-every`.
+
+use super::Engine;
+use crate::calendar::Calendar;
+use crate::cells::CellGrid;
+use crate::error::{Error, Result};
+use crate::vec2::Vec2;
+
+impl<C: Calendar> Engine<C> {
+    /// Verifies the invariants: no overlap beyond 1e-9 d, every disk inside the box, the
+    /// calendar consistent with the disks' predictions, every disk in the cell its position
+    /// says. O(N); for tests and `--check-every`.
+    pub fn check(&self) -> Result<()> {
+        let t = self.now;
+        let fail = |what: String| Err(Error::Invariant { time: t, what });
+        let tol = 1e-9 * self.sigma;
+        if !self.calendar.is_consistent() {
+            return fail("calendar order is corrupt".into());
+        }
+        for i in 0..self.n {
+            let s = &self.slots[i];
+            if self.calendar.time_of(i) != s.earliest() {
+                return fail(format!(
+                    "disk {i}: calendar holds {} but its earliest prediction is {}",
+                    self.calendar.time_of(i),
+                    s.earliest()
+                ));
+            }
+            if s.earliest() < t {
+                return fail(format!("disk {i}: event at {} lies in the past", s.earliest()));
+            }
+        }
+        let f = self.frame();
+        // Containment.
+        let piston = self.piston_height(t);
+        for i in 0..self.n {
+            let z = f.z[i];
+            if let Some(top) = self.lid_contact {
+                if z > top + tol {
+                    return fail(format!("disk {i} above the lid by {:.3e} m", z - top));
+                }
+                let floor = piston + self.radius;
+                if z < floor - tol {
+                    return fail(format!("disk {i} below the piston by {:.3e} m", floor - z));
+                }
+            }
+        }
+        // Overlaps, on a fresh grid independent of the engine's own.
+        let (z_min, span) = match (self.period_z, self.cfg.boundary) {
+            (Some(h), _) => (0.0, h),
+            (None, _) => (-self.cfg.amplitude, self.cfg.height + self.cfg.amplitude),
+        };
+        let mut g = CellGrid::new(self.width, z_min, span, self.sigma, self.period_z.is_some(), self.n);
+        for i in 0..self.n {
+            g.insert(i, g.locate(f.x[i], f.z[i]));
+        }
+        let min2 = (self.sigma * (1.0 - 1e-9)).powi(2);
+        for i in 0..self.n {
+            let mut bad = None;
+            let (cells, nc) = g.near_cells(g.cell_of(i));
+            for j in cells[..nc].iter().flat_map(|&c| g.members(c as usize)) {
+                if j > i && bad.is_none() {
+                    let d = self.min_image(Vec2::new(f.x[i] - f.x[j], f.z[i] - f.z[j]));
+                    if d.norm2() < min2 {
+                        bad = Some((j, self.sigma - d.norm()));
+                    }
+                }
+            }
+            if let Some((j, o)) = bad {
+                return fail(format!("disks {i} and {j} overlap by {o:.3e} m ({:.3e} d)", o / self.sigma));
+            }
+        }
+        // Cell membership.
+        {
+            let grid = &self.grid;
+            let ctol = tol + 1e-12 * self.width;
+            for (i, d) in self.disks.iter().enumerate() {
+                let (p, _) = d.at(t, self.gravity);
+                let (xlo, xhi, zlo, zhi) = grid.faces(i);
+                if p.x < xlo - ctol || p.x > xhi + ctol || p.z < zlo - ctol || p.z > zhi + ctol {
+                    return fail(format!("disk {i} at ({}, {}) is outside its cell [{xlo}, {xhi}] × [{zlo}, {zhi}]", p.x, p.z));
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,212 @@
+//! One handler per event kind. The collision handlers change velocities and stamps and emit an
+//! [`ImpactRecord`]; they never write into the measurement's sums themselves.
+
+use super::state::pair_mut;
+use super::WallId;
+use super::{Bottom, Engine, EventKind, NO_PARTNER, UNIFORM_DISK_Q};
+use crate::calendar::Calendar;
+use crate::collision::{collide_disks, collide_wall, Roughness};
+use crate::observe::{kinetic, Contact, ImpactRecord};
+
+impl<C: Calendar> Engine<C> {
+    // ----- handlers -------------------------------------------------------------------------
+
+    pub(super) fn on_pair_collision(&mut self, i: usize, j: usize) {
+        let t = self.now;
+        self.rebase(i, t);
+        self.rebase(j, t);
+        let dr = self.min_image(self.disks[i].pos - self.disks[j].pos);
+        let dist = dr.norm();
+        let normal = (1.0 / dist) * dr;
+        let elastic = self.within_contact_time(i, t) || self.within_contact_time(j, t);
+        let gn = (self.disks[i].vel - self.disks[j].vel).dot(normal);
+        let (r, rough) = if elastic { (1.0, Roughness::SMOOTH) } else { (self.pair_law.coefficient(-gn), self.pair_rough) };
+        let (a, b) = pair_mut(&mut self.disks, i, j);
+        let impact = collide_disks(&mut a.vel, &mut b.vel, &mut a.omega, &mut b.omega, normal, r, rough, self.radius);
+        if let Some(imp) = impact {
+            self.stamp[i] += 1;
+            self.stamp[j] += 1;
+            self.last_collision[i] = t;
+            self.last_collision[j] = t;
+            let m = self.mass;
+            self.observe(ImpactRecord {
+                time: t,
+                between: Contact::Pair { i: i.min(j), j: i.max(j), distance: dist },
+                impulse: m * imp.normal_impulse_per_mass,
+                energy_lost: m * imp.energy_lost_per_mass,
+                tc_elastic: elastic,
+                wall_velocity: 0.0,
+            });
+        }
+        // The two just collided and are separating, so neither is the other's next partner —
+        // unless the box is so narrow (or the neighbour search so global) that another
+        // periodic image of the partner is near too.
+        let (si, sj) = if self.skip_partner { (j, i) } else { (NO_PARTNER as usize, NO_PARTNER as usize) };
+        self.predict_all(i, si);
+        self.predict_all(j, sj);
+    }
+
+    pub(super) fn on_stale_pair(&mut self, i: usize) {
+        self.counters.stale_events += 1;
+        self.predict_pair(i, NO_PARTNER as usize);
+        self.schedule(i);
+    }
+
+    /// Disk i against any wall, in the wall's frame: the law sees the approach speed relative
+    /// to the wall, the impulse is along the wall's normal.
+    pub(super) fn on_wall_collision(&mut self, i: usize, id: WallId) {
+        let t = self.now;
+        self.rebase(i, t);
+        let wall = self.walls[id as usize].expect("a wall event names a wall of this box");
+        let elastic = self.within_contact_time(i, t);
+        let wall_speed = wall.normal_velocity(t);
+        let approach = (self.disks[i].vel.dot(wall.normal) - wall_speed).abs();
+        let (r, rough) = if elastic { (1.0, Roughness::SMOOTH) } else { (wall.law.coefficient(approach), wall.rough) };
+        let d = &mut self.disks[i];
+        if let Some(imp) = collide_wall(&mut d.vel, &mut d.omega, wall.normal, wall_speed, r, rough, self.radius) {
+            self.stamp[i] += 1;
+            self.last_collision[i] = t;
+            let m = self.mass;
+            self.observe(ImpactRecord {
+                time: t,
+                between: Contact::Wall { i, wall: id },
+                impulse: m * imp.normal_impulse_per_mass,
+                energy_lost: m * imp.energy_lost_per_mass,
+                tc_elastic: elastic,
+                wall_velocity: wall_speed,
+            });
+        }
+        self.predict_all(i, NO_PARTNER as usize);
+    }
+
+    /// Passes what a collision did to the counters, the cumulative wall momenta, the
+    /// measurement and the trace.
+    fn observe(&mut self, rec: ImpactRecord) {
+        let c = &mut self.counters;
+        c.tc_elastic_collisions += rec.tc_elastic as u64;
+        let kind = match rec.between {
+            Contact::Pair { i, j, .. } => {
+                c.pair_collisions += 1;
+                EventKind::PairCollision { i, j }
+            }
+            Contact::Wall { i, wall } => {
+                match wall {
+                    WallId::Piston => {
+                        c.piston_collisions += 1;
+                        self.piston_momentum += rec.impulse;
+                    }
+                    WallId::Lid => {
+                        c.lid_collisions += 1;
+                        self.lid_momentum += rec.impulse;
+                    }
+                }
+                EventKind::WallCollision { i, wall }
+            }
+        };
+        self.measure.record_impact(&rec);
+        if let Some(tr) = self.trace.as_mut() {
+            tr.push((rec.time, kind));
+        }
+    }
+
+    pub(super) fn on_piston_search(&mut self, i: usize) {
+        self.counters.piston_searches += 1;
+        let t = self.now;
+        self.predict_wall(i, t);
+        self.schedule(i);
+    }
+
+    pub(super) fn on_cell_crossing(&mut self, i: usize) {
+        self.counters.cell_crossings += 1;
+        let dir = self.slots[i].cell_dir;
+        let grid = &mut self.grid;
+        grid.cross(i, dir);
+        let c = grid.cell_of(i);
+        // Keep the current candidate (even if stale: its stamp will tell), add the new cells.
+        let (mut best_t, mut best_j) = (self.slots[i].pair_time, self.slots[i].partner);
+        let mut improved = false;
+        let a = self.disks[i];
+        let grid = &self.grid;
+        let (cells, nc) = grid.new_near_cells(c, dir);
+        for &cell in &cells[..nc] {
+            for j in grid.members(cell as usize) {
+                if j != i {
+                    if let Some(t) = self.pair_time_with(&a, j) {
+                        if t < best_t || (t == best_t && (j as u32) < best_j) {
+                            best_t = t;
+                            best_j = j as u32;
+                            improved = true;
+                        }
+                    }
+                }
+            }
+        }
+        if improved {
+            let s = &mut self.slots[i];
+            s.pair_time = best_t.max(self.now);
+            s.partner = best_j;
+            s.partner_stamp = self.stamp[best_j as usize];
+        }
+        self.predict_cell(i);
+        self.schedule(i);
+    }
+
+    pub(super) fn on_sample(&mut self) {
+        let t = self.now;
+        let (m, g) = (self.mass, self.gravity);
+        let inertia = UNIFORM_DISK_Q * m * self.radius * self.radius;
+        let measuring = t >= self.measure.start && t < self.measure.end;
+        let phase = match self.bottom {
+            Bottom::Piston(p) => p.phase(t),
+            _ => 0.0,
+        };
+        let pb = self.measure.phase_bins();
+        let phase_bin = (measuring && pb > 0).then(|| ((phase * pb as f64 + 0.5).floor() as usize) % pb);
+        let (mut ke, mut rot, mut pe) = (0.0, 0.0, 0.0);
+        for k in 0..self.n {
+            let d = self.disks[k];
+            let (p, v) = d.at(t, g);
+            let e = kinetic(m, v);
+            ke += e;
+            rot += 0.5 * inertia * d.omega * d.omega;
+            pe += m * g * p.z;
+            if measuring {
+                let z = match self.period_z {
+                    Some(h) => p.z - h * (p.z / h).floor(),
+                    None => p.z,
+                };
+                self.measure.profile_disk(z, e, phase_bin);
+            }
+        }
+        if measuring {
+            self.measure.profile_sample(phase_bin);
+        }
+        if let Some(b) = self.measure.block(t) {
+            b.samples += 1.0;
+            b.kinetic += ke;
+            b.rotational += rot;
+        }
+        let piston_z = self.piston_height(t);
+        let s = &mut self.measure.series;
+        s.time.push(t);
+        s.piston_phase.push(phase);
+        s.piston_z.push(piston_z);
+        s.kinetic_energy.push(ke);
+        s.rotational_energy.push(rot);
+        s.potential_energy.push(pe);
+        s.pair_collisions.push(self.counters.pair_collisions);
+        s.lid_momentum.push(self.lid_momentum);
+        s.piston_momentum.push(self.piston_momentum);
+        s.measuring.push(measuring);
+        self.counters.samples += 1;
+        self.next_sample += 1;
+        self.schedule_global();
+    }
+
+    pub(super) fn on_snapshot(&mut self) {
+        let f = self.frame();
+        self.frames.push(f);
+        self.next_snapshot += 1;
+        self.schedule_global();
+    }
+}

@@ -1,0 +1,469 @@
+//! The event loop, split by phase: [`state`](self) (the stored per-disk state and its
+//! primitives), `handlers` (one per event kind), `prediction` (what each disk meets next),
+//! `outputs` (frames, summary) and `checks` (the invariants). This file holds the engine's
+//! fields, its construction and the loop itself.
+//!
+//! How it works (one `step`):
+//! 1. Ask the calendar for the earliest leaf. Leaf i < N is disk i's own earliest predicted
+//!    event; leaf N is the global clock (next sample or snapshot).
+//! 2. The watchdog checks that simulated time is advancing; then the clock is set to the event.
+//! 3. One `match` over the typed [`EventKind`], one handler per arm:
+//!    - `PairCollision`: both disks are brought to the collision time (their local clocks
+//!      catch up), collide, get new stamps, and are predicted again;
+//!    - `StalePair`: the partner collided since the prediction (its stamp moved on), so only
+//!      this disk's pair candidates are predicted again — its own trajectory is unchanged;
+//!    - `WallCollision`: one disk against one of the box's [`Wall`]s (the piston or floor, the
+//!      lid), all handled alike in the wall's frame, then predicted again;
+//!    - `PistonSearch`: the piston predictor searched its budget of segments without finding
+//!      the contact; it resumes from there;
+//!    - `CellCrossing`: the disk moves to the next cell and is predicted only against the three
+//!      cells that just became adjacent (no change of trajectory, no new stamp);
+//!    - `Sample`, `Snapshot`: the observers read every disk at that time.
+//!
+//!    Every collision handler emits an [`ImpactRecord`]; `observe` passes it to the counters
+//!    and to the [`Measurement`], which sums it into its blocks.
+//! 4. Only the disks the event touched are re-predicted. No step does O(N) work except the
+//!    global events, whose rate is set by the user, not by N.
+//!
+//! Delayed states: each disk stores (position, velocity) at its own local time `t` and flies on
+//! an exact parabola from there. Predictions between two disks are computed at the later of
+//! their two local times, from stored states only, so the predicted time does not depend on
+//! when or by whom it was computed: the cell grid and its O(N²) twin, the tree calendar and its
+//! heap twin, all give bit-identical event sequences.
+//!
+//! Loop order at the `until` boundary of [`Engine::advance`]: events at times ≤ `until` are
+//! processed, then the clock is set to `until`; an event exactly at `until` has happened.
+
+mod checks;
+mod handlers;
+mod outputs;
+mod prediction;
+mod state;
+mod wall;
+
+use state::start_gap;
+pub(crate) use state::Bottom;
+pub use state::{Disk, Slot, WallEvent};
+pub use wall::{Motion, Wall, WallId};
+
+use crate::calendar::{Calendar, TournamentTree};
+use crate::cells::CellGrid;
+use crate::collision::Roughness;
+use crate::config::{BoundaryZ, EngineConfig, Neighbours};
+use crate::error::{Error, Result};
+use crate::init::{place_disks, random_velocities, remove_drift, Region};
+use crate::observe::{Frame, Measurement};
+use crate::piston::Piston;
+use crate::restitution::Restitution;
+use crate::vec2::Vec2;
+
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+
+/// Half-periods the piston predictor searches before handing over to a `PistonSearch` event.
+const PISTON_SEGMENTS_PER_SEARCH: u32 = 8;
+/// Inertia factor of a uniform disk, I = q m (d/2)².
+const UNIFORM_DISK_Q: f64 = 0.5;
+pub(crate) const NO_PARTNER: u32 = u32::MAX;
+
+/// The kinds of event, as the loop dispatches them.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum EventKind {
+    /// Disks i and j collide.
+    PairCollision {
+        /// First disk (whose leaf held the event).
+        i: usize,
+        /// Its partner.
+        j: usize,
+    },
+    /// Disk i's pair candidate is out of date.
+    StalePair {
+        /// The disk.
+        i: usize,
+    },
+    /// Disk i hits a wall.
+    WallCollision {
+        /// The disk.
+        i: usize,
+        /// The wall.
+        wall: WallId,
+    },
+    /// The piston search for disk i resumes.
+    PistonSearch {
+        /// The disk.
+        i: usize,
+    },
+    /// Disk i enters the next cell.
+    CellCrossing {
+        /// The disk.
+        i: usize,
+    },
+    /// Sample of energies and profiles.
+    Sample,
+    /// Snapshot of every disk.
+    Snapshot,
+    /// Nothing will ever happen again (every disk at rest, no sample or snapshot left); the
+    /// clock does not move.
+    Nothing,
+}
+
+/// Event counts since t = 0.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Counters {
+    /// Events processed, of every kind.
+    pub events: u64,
+    /// Disk–disk collisions.
+    pub pair_collisions: u64,
+    /// Disk–piston (bottom wall) collisions.
+    pub piston_collisions: u64,
+    /// Disk–lid (top wall) collisions.
+    pub lid_collisions: u64,
+    /// Collisions made elastic by the TC model.
+    pub tc_elastic_collisions: u64,
+    /// Cell crossings.
+    pub cell_crossings: u64,
+    /// Pair events found stale.
+    pub stale_events: u64,
+    /// Piston searches resumed.
+    pub piston_searches: u64,
+    /// Samples taken.
+    pub samples: u64,
+}
+
+impl Counters {
+    /// All collisions, of every kind.
+    pub fn collisions(&self) -> u64 {
+        self.pair_collisions + self.piston_collisions + self.lid_collisions
+    }
+}
+
+/// The simulation engine, generic over its calendar (the tree by default; the heap twin for
+/// differential tests).
+#[derive(Clone)]
+pub struct Engine<C: Calendar = TournamentTree> {
+    pub(crate) cfg: EngineConfig,
+    pub(crate) n: usize,
+    pub(crate) radius: f64,
+    pub(crate) sigma: f64,
+    pub(crate) mass: f64,
+    pub(crate) gravity: f64,
+    pub(crate) width: f64,
+    pub(crate) half_width: f64,
+    /// Fewer than 4 cells across in x (resp. z, when periodic): the 3 × 3 block of cells then
+    /// holds two images of a partner, and both are predicted.
+    pub(crate) narrow_x: bool,
+    pub(crate) narrow_z: bool,
+    /// Whether a pair that just collided may skip each other in their next predictions.
+    pub(crate) skip_partner: bool,
+    /// Period in z when periodic.
+    pub(crate) period_z: Option<f64>,
+    /// Height at which a disk centre touches the lid.
+    pub(crate) lid_contact: Option<f64>,
+    pub(crate) bottom: Bottom,
+    // The laws and walls follow from the config (workspace: rebuilt from it after a checkpoint).
+    pub(crate) pair_law: Restitution,
+    pub(crate) pair_rough: Roughness,
+    /// The walls, indexed by [`WallId`] (`None` where the box has no such wall).
+    pub(crate) walls: [Option<Wall>; 2],
+    pub(crate) contact_time: f64,
+    pub(crate) disks: Vec<Disk>,
+    pub(crate) stamp: Vec<u64>,
+    pub(crate) last_collision: Vec<f64>,
+    pub(crate) slots: Vec<Slot>,
+    pub(crate) grid: CellGrid,
+    /// Not stored in checkpoints: rebuilt exactly from the slots (its order depends only on
+    /// the leaf times).
+    pub(crate) calendar: C,
+    pub(crate) now: f64,
+    pub(crate) counters: Counters,
+    pub(crate) watch_time: f64,
+    pub(crate) watch_events: u64,
+    pub(crate) next_sample: u64,
+    pub(crate) snapshot_times: Vec<f64>,
+    pub(crate) next_snapshot: usize,
+    pub(crate) frames: Vec<Frame>,
+    pub(crate) measure: Measurement,
+    pub(crate) lid_momentum: f64,
+    pub(crate) piston_momentum: f64,
+    pub(crate) trace: Option<Vec<(f64, EventKind)>>,
+}
+
+impl Engine<TournamentTree> {
+    /// A new simulation at t = 0 (piston at its lowest point) with the tree calendar.
+    pub fn new(cfg: EngineConfig) -> Result<Self> {
+        Self::with_calendar(cfg)
+    }
+}
+
+impl<C: Calendar> Engine<C> {
+    /// A new simulation at t = 0 with calendar type `C`.
+    pub fn with_calendar(cfg: EngineConfig) -> Result<Self> {
+        cfg.validate()?;
+        let mut e = Self::skeleton(cfg);
+        let cfg = &e.cfg;
+        let radius = e.radius;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(cfg.seed);
+        let region = match cfg.boundary {
+            BoundaryZ::PistonLid => Region {
+                width: cfg.width,
+                z_lo: -cfg.amplitude + radius + start_gap(cfg),
+                z_hi: cfg.height - radius,
+                periodic_z: false,
+                settle_down: cfg.gravity > 0.0,
+            },
+            BoundaryZ::Walls => Region {
+                width: cfg.width,
+                z_lo: radius + start_gap(cfg),
+                z_hi: cfg.height - radius,
+                periodic_z: false,
+                settle_down: cfg.gravity > 0.0,
+            },
+            BoundaryZ::Periodic => Region { width: cfg.width, z_lo: 0.0, z_hi: cfg.height, periodic_z: true, settle_down: false },
+        };
+        let positions = place_disks(e.n, cfg.diameter, region, &mut rng)?;
+        let mut velocities = random_velocities(e.n, cfg.initial_speed, &mut rng);
+        if cfg.boundary == BoundaryZ::Periodic && cfg.gravity == 0.0 {
+            remove_drift(&mut velocities, cfg.initial_speed);
+        }
+        e.disks = positions.iter().zip(&velocities).map(|(&pos, &vel)| Disk { pos, vel, t: 0.0, omega: 0.0 }).collect();
+        for (i, d) in e.disks.iter().enumerate() {
+            e.grid.insert(i, e.grid.locate(d.pos.x, d.pos.z));
+        }
+        for i in 0..e.n {
+            e.predict_all(i, NO_PARTNER as usize);
+        }
+        e.schedule_global();
+        Ok(e)
+    }
+
+    /// Everything that follows from a (validated) config: the geometry, the laws, an empty grid
+    /// and measurement, a calendar; disks at rest at the origin, t = 0, nothing predicted. A new
+    /// engine places its disks into it; a checkpoint fills in its saved state.
+    pub(crate) fn skeleton(cfg: EngineConfig) -> Self {
+        let n = cfg.particles;
+        let radius = 0.5 * cfg.diameter;
+        let (z_min, span) = match cfg.boundary {
+            BoundaryZ::PistonLid => (-cfg.amplitude, cfg.height + cfg.amplitude),
+            BoundaryZ::Walls | BoundaryZ::Periodic => (0.0, cfg.height),
+        };
+        let bottom = match cfg.boundary {
+            BoundaryZ::PistonLid if cfg.amplitude > 0.0 => Bottom::Piston(Piston::new(cfg.amplitude, cfg.frequency)),
+            BoundaryZ::PistonLid | BoundaryZ::Walls => Bottom::Floor(radius),
+            BoundaryZ::Periodic => Bottom::Open,
+        };
+        let periodic = cfg.boundary == BoundaryZ::Periodic;
+        let rough = |beta: f64| Roughness { beta, q: UNIFORM_DISK_Q };
+        let piston_wall = Wall {
+            id: WallId::Piston,
+            normal: Vec2::new(0.0, 1.0),
+            motion: match bottom {
+                Bottom::Piston(p) => Motion::Piston(p),
+                _ => Motion::Fixed,
+            },
+            law: cfg.piston_law,
+            rough: rough(cfg.piston_tangential_restitution),
+        };
+        let lid_wall = Wall {
+            id: WallId::Lid,
+            normal: Vec2::new(0.0, -1.0),
+            motion: Motion::Fixed,
+            law: cfg.lid_law,
+            rough: rough(cfg.lid_tangential_restitution),
+        };
+        let walls = if periodic { [None, None] } else { [Some(piston_wall), Some(lid_wall)] };
+        let all_pairs = cfg.neighbours == Neighbours::AllPairs;
+        // The twin is a grid of one cell: every disk is every disk's candidate, and the only
+        // "cell crossings" are through the periodic faces, where the disk is predicted again.
+        let cell = if all_pairs { cfg.width.max(span) * 2.0 } else { cfg.diameter };
+        let grid = CellGrid::new(cfg.width, z_min, span, cell, periodic, n);
+        let end = cfg.warmup_seconds + cfg.measure_seconds;
+        let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
+        let measure = Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cfg.width);
+        // + 0.0 turns −0.0 into +0.0: the calendar orders times by their bits.
+        let mut snapshot_times: Vec<f64> = cfg.snapshot_times.iter().map(|t| t + 0.0).collect();
+        snapshot_times.sort_by(f64::total_cmp);
+        Engine {
+            n,
+            radius,
+            sigma: cfg.diameter,
+            mass: cfg.mass,
+            gravity: cfg.gravity,
+            width: cfg.width,
+            half_width: 0.5 * cfg.width,
+            narrow_x: grid.nx < 4,
+            narrow_z: periodic && grid.nz < 4,
+            skip_partner: !all_pairs && grid.nx >= 4 && (!periodic || grid.nz >= 4),
+            period_z: periodic.then_some(cfg.height),
+            lid_contact: (!periodic).then_some(cfg.height - radius),
+            bottom,
+            pair_law: cfg.pair_law,
+            pair_rough: rough(cfg.pair_tangential_restitution),
+            walls,
+            contact_time: cfg.contact_time,
+            disks: vec![Disk::default(); n],
+            stamp: vec![0; n],
+            last_collision: vec![f64::NEG_INFINITY; n],
+            slots: vec![Slot::EMPTY; n],
+            grid,
+            calendar: C::with_leaves(n + 1),
+            now: 0.0,
+            counters: Counters::default(),
+            watch_time: 0.0,
+            watch_events: 0,
+            next_sample: 0,
+            snapshot_times,
+            next_snapshot: 0,
+            frames: Vec::new(),
+            measure,
+            lid_momentum: 0.0,
+            piston_momentum: 0.0,
+            trace: None,
+            cfg,
+        }
+    }
+
+    /// Restores what a checkpoint does not carry: the calendar, rebuilt from the slots and the
+    /// global schedule. The calendar's order depends only on the
+    /// leaf times, so this restores it exactly.
+    pub(crate) fn rebuild_calendar(&mut self) {
+        self.calendar = C::with_leaves(self.n + 1);
+        for i in 0..self.n {
+            self.schedule(i);
+        }
+        self.schedule_global();
+    }
+
+    /// Records every physical event (collisions) from now on, for differential tests.
+    pub fn enable_trace(&mut self) {
+        self.trace = Some(Vec::new());
+    }
+
+    /// The recorded physical events (time, kind).
+    pub fn trace(&self) -> &[(f64, EventKind)] {
+        self.trace.as_deref().unwrap_or(&[])
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EngineConfig {
+        &self.cfg
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.now
+    }
+
+    /// End of the measurement window, warm-up + measurement [s].
+    pub fn end_time(&self) -> f64 {
+        self.measure.end
+    }
+
+    /// Event counts.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// Stored disk states (each at its own local time).
+    pub fn disks(&self) -> &[Disk] {
+        &self.disks
+    }
+
+    /// Piston (or floor) height at time `t` [m].
+    pub fn piston_height(&self, t: f64) -> f64 {
+        match self.bottom {
+            Bottom::Piston(p) => p.height(t),
+            Bottom::Floor(_) => 0.0,
+            Bottom::Open => f64::NAN,
+        }
+    }
+
+    /// Runs until `until` [s] or until `max_events` events were processed, whichever comes
+    /// first. Returns true when the clock reached `until`.
+    pub fn advance(&mut self, until: f64, max_events: u64) -> Result<bool> {
+        for _ in 0..max_events {
+            if self.reached(until) {
+                return Ok(true);
+            }
+            self.step()?;
+        }
+        Ok(self.reached(until))
+    }
+
+    /// Whether nothing is left to do before `until`; if so the clock moves there (it stays put
+    /// when `until` is +∞ and nothing will ever happen again).
+    fn reached(&mut self, until: f64) -> bool {
+        let next = self.calendar.earliest().0;
+        if next > until || next == f64::INFINITY {
+            if until.is_finite() {
+                self.now = self.now.max(until);
+            }
+            return true;
+        }
+        false
+    }
+
+    /// Runs warm-up and measurement to the end.
+    pub fn run(&mut self) -> Result<()> {
+        let end = self.end_time();
+        self.advance(end, u64::MAX).map(|_| ())
+    }
+
+    /// Processes the earliest event and returns what it was.
+    pub fn step(&mut self) -> Result<EventKind> {
+        let (t, leaf) = self.calendar.earliest();
+        if t == f64::INFINITY {
+            return Ok(EventKind::Nothing);
+        }
+        self.watchdog(t)?;
+        self.now = t;
+        self.counters.events += 1;
+        let kind = self.event_of(leaf);
+        match kind {
+            EventKind::PairCollision { i, j } => self.on_pair_collision(i, j),
+            EventKind::StalePair { i } => self.on_stale_pair(i),
+            EventKind::WallCollision { i, wall } => self.on_wall_collision(i, wall),
+            EventKind::PistonSearch { i } => self.on_piston_search(i),
+            EventKind::CellCrossing { i } => self.on_cell_crossing(i),
+            EventKind::Sample => self.on_sample(),
+            EventKind::Snapshot => self.on_snapshot(),
+            EventKind::Nothing => {}
+        }
+        Ok(kind)
+    }
+
+    fn watchdog(&mut self, t: f64) -> Result<()> {
+        if t - self.watch_time > self.cfg.watchdog_seconds {
+            self.watch_time = t;
+            self.watch_events = self.counters.events;
+        } else if self.counters.events - self.watch_events > self.cfg.watchdog_events {
+            return Err(Error::Stall { time: t, events: self.counters.events - self.watch_events, window: self.cfg.watchdog_seconds });
+        }
+        Ok(())
+    }
+
+    fn event_of(&self, leaf: usize) -> EventKind {
+        if leaf == self.n {
+            let snap = self.snapshot_times.get(self.next_snapshot).copied().unwrap_or(f64::INFINITY);
+            return if snap < self.sample_time(self.next_sample) { EventKind::Snapshot } else { EventKind::Sample };
+        }
+        let s = &self.slots[leaf];
+        let i = leaf;
+        if s.pair_time <= s.wall_time && s.pair_time <= s.cell_time {
+            let j = s.partner as usize;
+            if self.stamp[j] == s.partner_stamp {
+                EventKind::PairCollision { i, j }
+            } else {
+                EventKind::StalePair { i }
+            }
+        } else if s.wall_time <= s.cell_time {
+            match s.wall {
+                WallEvent::Lid => EventKind::WallCollision { i, wall: WallId::Lid },
+                WallEvent::Piston => EventKind::WallCollision { i, wall: WallId::Piston },
+                WallEvent::PistonSearch | WallEvent::None => EventKind::PistonSearch { i },
+            }
+        } else {
+            EventKind::CellCrossing { i }
+        }
+    }
+}

@@ -1,0 +1,138 @@
+//! What the engine reports: frames, time series, profiles, the summary and its counts.
+
+use super::state::wrap;
+use super::{Disk, Engine, Slot};
+use crate::calendar::Calendar;
+use crate::config::BoundaryZ;
+use crate::observe::{Frame, Profiles, TimeSeries, Window};
+use crate::schema::{self, Kind, Table};
+use std::collections::BTreeMap;
+
+impl<C: Calendar> Engine<C> {
+    /// Every disk at the current time.
+    pub fn frame(&self) -> Frame {
+        let t = self.now;
+        let mut f = Frame { time: t, piston_z: self.piston_height(t), ..Frame::default() };
+        for d in &self.disks {
+            let (p, v) = d.at(t, self.gravity);
+            f.x.push(wrap(p.x, self.width));
+            f.z.push(match self.period_z {
+                Some(h) => wrap(p.z, h),
+                None => p.z,
+            });
+            f.vx.push(v.x);
+            f.vz.push(v.z);
+            f.omega.push(d.omega);
+        }
+        f
+    }
+
+    /// Snapshots recorded at the requested times.
+    pub fn frames(&self) -> &[Frame] {
+        &self.frames
+    }
+
+    /// Time series of every sample so far.
+    pub fn timeseries(&self) -> &TimeSeries {
+        &self.measure.series
+    }
+
+    /// Height profiles so far.
+    pub fn profiles(&self) -> Profiles {
+        self.measure.profiles()
+    }
+
+    /// Time-averaged observables with standard errors, over the blocks completed so far, plus
+    /// the run's counters (SPEC §3). The names, kinds and units are those of
+    /// [`schema::OBSERVABLES`](crate::schema::OBSERVABLES), table `Summary`.
+    pub fn summary(&self) -> BTreeMap<String, f64> {
+        let means: Vec<&'static str> = schema::in_table(Table::Summary).filter(|o| o.kind == Kind::Mean).map(|o| o.name).collect();
+        let mut out = self.measure.estimate(self.now, |w| means.iter().filter_map(|&name| self.mean(name, w).map(|v| (name, v))).collect());
+        for o in schema::in_table(Table::Summary) {
+            match o.kind {
+                Kind::Mean => {}
+                Kind::Count => {
+                    out.insert(o.name.to_string(), self.count(o.name).unwrap_or_else(|| panic!("no count named {}", o.name)) as f64);
+                }
+                // measured_seconds comes with the estimate.
+                Kind::Value if o.name == "simulated_seconds" => {
+                    out.insert(o.name.to_string(), self.now);
+                }
+                Kind::Value => debug_assert!(out.contains_key(o.name), "{}", o.name),
+            }
+        }
+        out
+    }
+
+    /// The event counts of [`schema::OBSERVABLES`](crate::schema::OBSERVABLES), table
+    /// `Counters`, in table order.
+    pub fn counter_values(&self) -> Vec<(&'static str, u64)> {
+        schema::in_table(Table::Counters)
+            .map(|o| (o.name, self.count(o.name).unwrap_or_else(|| panic!("no count named {}", o.name))))
+            .collect()
+    }
+
+    /// The count called `name`, if there is one.
+    pub(super) fn count(&self, name: &str) -> Option<u64> {
+        let c = &self.counters;
+        Some(match name {
+            "particles" => self.n as u64,
+            "events" => c.events,
+            "collisions" => c.collisions(),
+            "pair_collisions" => c.pair_collisions,
+            "piston_collisions" => c.piston_collisions,
+            "lid_collisions" => c.lid_collisions,
+            "wall_collisions" if self.cfg.boundary == BoundaryZ::Walls => c.piston_collisions + c.lid_collisions,
+            "wall_collisions" => 0,
+            "tc_elastic_collisions" => c.tc_elastic_collisions,
+            "cell_crossings" => c.cell_crossings,
+            "stale_events" => c.stale_events,
+            "piston_searches" => c.piston_searches,
+            "samples" => c.samples,
+            _ => return None,
+        })
+    }
+
+    /// The mean called `name` over a window of block sums, if this box has it.
+    pub(super) fn mean(&self, name: &str, w: Window) -> Option<f64> {
+        let (n, width) = (self.n as f64, self.width);
+        let (s, tau) = (w.sums, w.seconds);
+        let temperature = s.kinetic / s.samples / n;
+        // A box periodic in z has neither a bottom wall (the piston, or the floor) nor a top
+        // one (the lid): their values are undefined, NaN (null in summary.json), not 0.
+        let walls = self.cfg.boundary != BoundaryZ::Periodic;
+        Some(match name {
+            "lid_collision_rate" | "lid_impulse" | "lid_pressure" | "piston_collision_rate" | "piston_impulse" | "piston_pressure"
+                if !walls =>
+            {
+                f64::NAN
+            }
+            "lid_collision_rate" => s.lid_collisions / tau,
+            "lid_impulse" => s.lid_momentum / s.lid_collisions,
+            "lid_pressure" => s.lid_momentum / (tau * width),
+            "piston_collision_rate" => s.piston_collisions / tau,
+            "piston_impulse" => s.piston_momentum / s.piston_collisions,
+            "piston_pressure" => s.piston_momentum / (tau * width),
+            "temperature" => temperature,
+            "rotational_temperature" => s.rotational / s.samples / n,
+            "power_injected" => s.piston_work / tau,
+            "power_dissipated" => s.dissipated / tau,
+            "pair_collision_rate" => s.pair_collisions / tau,
+            "virial_pressure" => (n * temperature + 0.5 * s.virial / tau) / (self.period_z? * width),
+            _ => panic!("no mean named {name}"),
+        })
+    }
+
+    /// Bytes of memory held by the engine.
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.disks.capacity() * size_of::<Disk>()
+            + self.stamp.capacity() * 8
+            + self.last_collision.capacity() * 8
+            + self.slots.capacity() * size_of::<Slot>()
+            + self.grid.memory_bytes()
+            + self.calendar.memory_bytes()
+            + self.measure.memory_bytes()
+            + self.frames.iter().map(|f| f.x.capacity() * 40).sum::<usize>()
+    }
+}

@@ -1,0 +1,163 @@
+//! Prediction: what each disk meets next — its best pair partner among the neighbouring
+//! cells, its next wall event, its next cell crossing — and the calendar entries that follow.
+
+use super::{Bottom, Disk, Engine, WallEvent, NO_PARTNER, PISTON_SEGMENTS_PER_SEARCH};
+use crate::calendar::Calendar;
+use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact};
+use crate::vec2::Vec2;
+
+impl<C: Calendar> Engine<C> {
+    /// Predicts everything for disk i after its trajectory changed (`skip`: a disk known not
+    /// to be its next partner).
+    pub(super) fn predict_all(&mut self, i: usize, skip: usize) {
+        self.predict_pair(i, skip);
+        let t = self.disks[i].t;
+        self.predict_wall(i, t);
+        self.predict_cell(i);
+        self.schedule(i);
+    }
+
+    /// Best pair candidate of disk i among its neighbours, other than `skip`.
+    pub(super) fn predict_pair(&mut self, i: usize, skip: usize) {
+        let (mut best_t, mut best_j) = (f64::INFINITY, NO_PARTNER);
+        let a = self.disks[i];
+        let g = &self.grid;
+        let (cells, nc) = g.near_cells(g.cell_of(i));
+        for &c in &cells[..nc] {
+            for j in g.members(c as usize) {
+                if j != i && j != skip {
+                    if let Some(t) = self.pair_time_with(&a, j) {
+                        if t < best_t || (t == best_t && (j as u32) < best_j) {
+                            best_t = t;
+                            best_j = j as u32;
+                        }
+                    }
+                }
+            }
+        }
+        let s = &mut self.slots[i];
+        s.pair_time = best_t.max(self.now);
+        s.partner = best_j;
+        s.partner_stamp = if best_j == NO_PARTNER { 0 } else { self.stamp[best_j as usize] };
+    }
+
+    /// Contact time of disk `a` (a copy of a stored state) with disk j on their current
+    /// trajectories, computed at the later of their local times, so that it does not depend on
+    /// who asks, or when: the pair (i, j) gives the same bits as (j, i).
+    #[inline(always)]
+    pub(super) fn pair_time_with(&self, a: &Disk, j: usize) -> Option<f64> {
+        let b = &self.disks[j];
+        let tr = if b.t > a.t { b.t } else { a.t };
+        let (pa, va) = a.at(tr, self.gravity);
+        let (pb, vb) = b.at(tr, self.gravity);
+        let (dr, dv) = (pa - pb, va - vb);
+        // The periodic image is the one nearest *now* (where the grid found the partner), not
+        // at tr, which may lie long before now. Gravity cancels in the relative motion.
+        let shift = self.image_shift(dr + (self.now - tr) * dv);
+        let d0 = dr - shift;
+        let mut t = toi_disk_disk(d0, dv, self.sigma);
+        // Where the 3 × 3 block of cells can hold more than one image of a partner — the twin's
+        // single cell, or a box fewer than four cells across — the neighbouring images are
+        // predicted too. Each disk stays in its cell (within one period) between its events,
+        // so the separation moves by less than two periods: images up to two away suffice.
+        if self.narrow_x || self.narrow_z {
+            let kx_max = if self.narrow_x { 2 } else { 0 };
+            let kz_max = if self.narrow_z { 2 } else { 0 };
+            let hz = self.period_z.unwrap_or(0.0);
+            for kx in -kx_max..=kx_max {
+                for kz in -kz_max..=kz_max {
+                    if (kx, kz) != (0, 0) {
+                        let image = Vec2::new(kx as f64 * self.width, kz as f64 * hz);
+                        t = earlier(t, toi_disk_disk(d0 + image, dv, self.sigma));
+                    }
+                }
+            }
+        }
+        t.map(|tau| tr + tau)
+    }
+
+    /// Next wall event of disk i, the piston search starting no earlier than `not_before`.
+    pub(super) fn predict_wall(&mut self, i: usize, not_before: f64) {
+        let d = self.disks[i];
+        let (z, vz, g) = (d.pos.z, d.vel.z, self.gravity);
+        let lid = self.lid_contact.and_then(|h| toi_disk_lid(z, vz, g, h)).map(|tau| (d.t + tau, WallEvent::Lid));
+        let bottom = match self.bottom {
+            Bottom::Floor(c) => toi_disk_floor(z, vz, g, c).map(|tau| (d.t + tau, WallEvent::Piston)),
+            Bottom::Piston(p) => match toi_disk_piston(&p, d.t, z, vz, g, self.radius, not_before, PISTON_SEGMENTS_PER_SEARCH) {
+                PistonContact::At(t) => Some((t, WallEvent::Piston)),
+                PistonContact::SearchAgainAt(t) => Some((t, WallEvent::PistonSearch)),
+                PistonContact::Never => None,
+            },
+            Bottom::Open => None,
+        };
+        let (t, wall) = match (lid, bottom) {
+            (Some(a), Some(b)) => {
+                if a.0 <= b.0 {
+                    a
+                } else {
+                    b
+                }
+            }
+            (Some(a), None) | (None, Some(a)) => a,
+            (None, None) => (f64::INFINITY, WallEvent::None),
+        };
+        let s = &mut self.slots[i];
+        s.wall_time = t.max(self.now);
+        s.wall = wall;
+    }
+
+    /// Next cell crossing of disk i.
+    pub(super) fn predict_cell(&mut self, i: usize) {
+        let grid = &self.grid;
+        // From the state now, not at the local time: under gravity a disk can leave a cell
+        // through the face it came in by, and a root before now would be a crossing already made.
+        let now = self.now;
+        let (p, v) = self.disks[i].at(now, self.gravity);
+        let (xlo, xhi, zlo, zhi) = grid.faces(i);
+        let ex = toi_disk_cell_x(p.x, v.x, xlo, xhi);
+        let ez = toi_disk_cell_z(p.z, v.z, self.gravity, zlo, zhi).map(|(tau, s)| (tau, 2 * s));
+        let best = match (ex, ez) {
+            (Some(a), Some(b)) => Some(if a.0 <= b.0 { a } else { b }),
+            (a, None) => a,
+            (None, b) => b,
+        };
+        let s = &mut self.slots[i];
+        match best {
+            Some((tau, dir)) => {
+                s.cell_time = now + tau;
+                s.cell_dir = dir;
+            }
+            None => s.cell_time = f64::INFINITY,
+        }
+    }
+
+    #[inline]
+    pub(super) fn schedule(&mut self, i: usize) {
+        self.calendar.set(i, self.slots[i].earliest());
+    }
+
+    pub(super) fn sample_time(&self, k: u64) -> f64 {
+        let t = k as f64 * self.cfg.sample_interval;
+        if t <= self.measure.end {
+            t
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    pub(super) fn schedule_global(&mut self) {
+        let snap = self.snapshot_times.get(self.next_snapshot).copied().unwrap_or(f64::INFINITY);
+        let t = snap.min(self.sample_time(self.next_sample)).max(self.now);
+        self.calendar.set(self.n, t);
+    }
+}
+
+/// The earlier of two optional times.
+#[inline]
+fn earlier(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(if y < x { y } else { x }),
+        (x, None) => x,
+        (None, y) => y,
+    }
+}

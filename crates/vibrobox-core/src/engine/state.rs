@@ -1,0 +1,169 @@
+//! The persistent per-disk state (stored in checkpoints) and the engine's state primitives:
+//! bringing a disk's local clock up to date, minimum images, the TC-model clock.
+
+use super::{Engine, NO_PARTNER};
+use crate::calendar::Calendar;
+use crate::config::EngineConfig;
+use crate::piston::Piston;
+use crate::vec2::Vec2;
+use serde::{Deserialize, Serialize};
+
+/// Disks start this many diameters above the floor or piston, never exactly on it: a disk at
+/// rest in contact with a floor it is pressed against is a contact no impulse can resolve, and
+/// the engine would meet it again and again at t = 0.
+const START_GAP: f64 = 1e-6;
+
+/// One disk's stored state, valid at its local time `t`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[repr(C)]
+pub struct Disk {
+    /// Centre position at time `t` [m].
+    pub pos: Vec2,
+    /// Velocity at time `t` [m/s].
+    pub vel: Vec2,
+    /// Local time [s].
+    pub t: f64,
+    /// Angular velocity (constant in flight) [rad/s].
+    pub omega: f64,
+}
+
+impl Disk {
+    /// Position and velocity at time `t` on the free-flight parabola.
+    #[inline(always)]
+    pub fn at(&self, t: f64, gravity: f64) -> (Vec2, Vec2) {
+        let s = t - self.t;
+        (
+            Vec2::new(self.pos.x + self.vel.x * s, self.pos.z + self.vel.z * s - 0.5 * gravity * s * s),
+            Vec2::new(self.vel.x, self.vel.z - gravity * s),
+        )
+    }
+}
+
+/// Which wall event a disk will meet next (stored in checkpoints: keep the variants' order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[doc(hidden)]
+pub enum WallEvent {
+    None,
+    Lid,
+    Piston,
+    PistonSearch,
+}
+
+/// A disk's predicted events: its best pair candidate, its next wall event and its next cell
+/// crossing. Its calendar leaf holds the earliest of the three.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[doc(hidden)]
+pub struct Slot {
+    pub pair_time: f64,
+    pub partner: u32,
+    pub partner_stamp: u64,
+    pub wall_time: f64,
+    pub wall: WallEvent,
+    pub cell_time: f64,
+    pub cell_dir: i8,
+}
+
+impl Slot {
+    pub(crate) const EMPTY: Slot = Slot {
+        pair_time: f64::INFINITY,
+        partner: NO_PARTNER,
+        partner_stamp: 0,
+        wall_time: f64::INFINITY,
+        wall: WallEvent::None,
+        cell_time: f64::INFINITY,
+        cell_dir: 0,
+    };
+
+    #[inline]
+    pub(crate) fn earliest(&self) -> f64 {
+        self.pair_time.min(self.wall_time).min(self.cell_time)
+    }
+}
+
+/// What the bottom of the box is.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Bottom {
+    Piston(Piston),
+    /// A fixed floor; the disk centre touches it at this height.
+    Floor(f64),
+    Open,
+}
+
+impl<C: Calendar> Engine<C> {
+    /// Brings disk i's stored state to time t (its local clock catches up) and wraps it into
+    /// the box.
+    pub(super) fn rebase(&mut self, i: usize, t: f64) {
+        let d = &mut self.disks[i];
+        let (mut p, v) = d.at(t, self.gravity);
+        // The cell is kept right by the crossing events; only the periodic wraps they counted
+        // are taken out of the coordinates (x − k L is exact here: Sterbenz).
+        let (kx, kz) = self.grid.take_images(i);
+        p.x -= kx as f64 * self.width;
+        if let Some(h) = self.period_z {
+            p.z -= kz as f64 * h;
+        }
+        d.pos = p;
+        d.vel = v;
+        d.t = t;
+    }
+
+    #[inline]
+    pub(super) fn within_contact_time(&self, i: usize, t: f64) -> bool {
+        t - self.last_collision[i] < self.contact_time
+    }
+
+    /// The whole periods to take out of separation `d` to make it the minimum image (exact and
+    /// antisymmetric: the shift for −d is minus the shift for d, bit for bit).
+    #[inline]
+    pub(super) fn image_shift(&self, d: Vec2) -> Vec2 {
+        let mut s = Vec2::ZERO;
+        if d.x.abs() > self.half_width {
+            s.x = self.width * (d.x / self.width).round();
+        }
+        if let Some(h) = self.period_z {
+            if d.z.abs() > 0.5 * h {
+                s.z = h * (d.z / h).round();
+            }
+        }
+        s
+    }
+
+    /// Minimum-image separation.
+    #[inline]
+    pub(super) fn min_image(&self, d: Vec2) -> Vec2 {
+        d - self.image_shift(d)
+    }
+}
+
+/// How far above the floor or piston the lowest disks start: START_GAP diameters, or less in a
+/// box with less room than that.
+pub(super) fn start_gap(cfg: &EngineConfig) -> f64 {
+    (START_GAP * cfg.diameter).min(0.25 * (cfg.height - cfg.diameter)).max(0.0)
+}
+
+/// Wraps x into [0, l).
+#[inline]
+pub(super) fn wrap(x: f64, l: f64) -> f64 {
+    if (0.0..l).contains(&x) {
+        return x;
+    }
+    let w = x - l * (x / l).floor();
+    if w >= l {
+        w - l
+    } else {
+        w
+    }
+}
+
+/// Two distinct elements of a slice, mutably.
+#[inline]
+pub(super) fn pair_mut<T>(v: &mut [T], i: usize, j: usize) -> (&mut T, &mut T) {
+    assert!(i != j, "a disk cannot collide with itself");
+    if i < j {
+        let (a, b) = v.split_at_mut(j);
+        (&mut a[i], &mut b[0])
+    } else {
+        let (a, b) = v.split_at_mut(i);
+        (&mut b[0], &mut a[j])
+    }
+}
