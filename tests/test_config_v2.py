@@ -216,7 +216,8 @@ def test_an_engine_without_a_feature_refuses_it_naming_the_key(feature: str) -> 
     with pytest.raises(_core.ConfigError) as raw:
         _core.Engine(cfg.engine_json())
     err = engine_config_error(raw.value)
-    assert keys_of(err) == [key] and "does not support it yet" in str(err)
+    # An engine that does not know the field, or one that knows it and refuses the value.
+    assert keys_of(err) == [key]
     with pytest.raises(vb.ConfigError, match=key.replace(".", r"\.")):
         vb.Simulation(cfg)
 

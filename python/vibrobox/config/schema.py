@@ -72,9 +72,10 @@ class SystemConfig(_Table):
     width: float = _num(0.20, "box width L, periodic in x [m]", **engine_bound("width"))
     gravity: float = Field(9.8, description="gravitational acceleration along -z [m/s^2]")
     dimensions: Literal[2, 3] = Field(2, description="2 (disks in the x-z plane) or 3 (spheres)")
+    # The engine's lower bound of depth is 0, its value in 2D; a depth given here is > 0.
     depth: float | None = _num(None, "box depth L_y, periodic in y, 3D only (default: width) [m]",
-                               **(engine_bound("depth") if "depth" in ENGINE_LIMITS
-                                  else {"gt": 0}))
+                               gt=0, **(engine_bound("depth", lower=False)
+                                        if "depth" in ENGINE_LIMITS else {}))
 
 
 class BoundaryConfig(_Table):
