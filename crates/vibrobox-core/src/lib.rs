@@ -3,7 +3,8 @@
 //! (McNamara & Falcon, Phys. Rev. E 71, 031302 (2005)).
 //!
 //! Pure Rust, no Python. The modules, from the leaves up:
-//! - [`vec2`], [`restitution`], [`collision`], [`piston`], [`toi`]: pure physics and geometry;
+//! - [`vec2`], [`vector`] (the `Vector` trait over `Vec2` and `Vec3`), [`restitution`],
+//!   [`collision`], [`piston`], [`sine`], [`toi`]: pure physics and geometry;
 //! - [`calendar`], [`cells`]: the event calendar and the cell grid, each with a slow twin;
 //! - [`init`], [`observe`]: initial state and the time-averaged observables;
 //! - [`engine`]: the event loop that joins them; [`checkpoint`]: its exact save and restore;
@@ -25,6 +26,7 @@ pub mod schema;
 pub mod sine;
 pub mod toi;
 pub mod vec2;
+pub mod vector;
 
 pub use calendar::{Calendar, ReferenceHeap, TournamentTree};
 pub use config::{BoundaryZ, EngineConfig, Limit, Neighbours, LIMITS, MAX_AREA_FRACTION};
@@ -33,3 +35,4 @@ pub use error::{Error, Result};
 pub use observe::{Frame, Profiles, TimeSeries};
 pub use restitution::Restitution;
 pub use sine::{toi_disk_sine, Flight, SineContact, SinePiston};
+pub use vector::{Vec3, Vector};
