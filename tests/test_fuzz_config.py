@@ -57,7 +57,8 @@ WHOLE_FILE = ("not valid TOML", "a config must be a table", "not UTF-8", "is not
 TABLE_KEYS: dict[str, tuple[str, ...]] = {
     "": ("version", "seed", "vibrobox_version", "system", "boundary", "piston", "collisions",
          "initial", "run", "output"),
-    "system": ("layers", "particles", "diameter", "mass", "width", "gravity"),
+    "system": ("layers", "particles", "diameter", "mass", "width", "gravity", "dimensions",
+               "depth"),
     "boundary": ("z", "lid_gap", "height"),
     "piston": ("amplitude", "frequency", "waveform"),
     "collisions": ("law", "r0", "v0", "restitution", "tangential_restitution", "contact_time",
