@@ -34,11 +34,27 @@ pub enum Neighbours {
 }
 
 /// The resolved configuration of one simulation.
+///
+/// The JSON fields of engine v2 (SPEC §6), each with a default so that every older config
+/// parses and runs unchanged:
+/// - `dimensions`: 2 (disks in the (x, z) plane, the default) or 3 (spheres in a box
+///   `width` × `depth` across, periodic in x and y, z up). Omitted from the JSON when 2.
+/// - `depth`: L_y [m], the box's extent along y in 3D (required, > 0 and at least 3 diameters);
+///   in 2D it must be absent or 0 (the default; omitted from the JSON when 0).
+///
+/// This build of the engine validates both fields and runs 2D only: `dimensions = 3` is refused
+/// with a config error naming the field until the 3D engine lands.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EngineConfig {
     /// Seed of the portable random generator (initial positions and velocities).
     pub seed: u64,
+    /// Number of dimensions: 2 (disks) or 3 (spheres).
+    #[serde(default = "two", skip_serializing_if = "is_two")]
+    pub dimensions: u8,
+    /// Box depth L_y [m] in 3D (periodic in y); 0 in 2D.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub depth: f64,
     /// Number of disks N.
     pub particles: usize,
     /// Disk diameter d [m].
@@ -146,6 +162,7 @@ const INF: f64 = f64::INFINITY;
 /// law's `restitution` / `r0` (in (0, 1]) and `v0`; `snapshot_times` to each time.
 pub const LIMITS: &[Limit] = &[
     limit("particles", 1.0, true, MAX_PARTICLES as f64, true, ""),
+    limit("dimensions", 2.0, true, 3.0, true, ""),
     limit("diameter", 0.0, false, INF, false, "m"),
     limit("mass", 0.0, false, INF, false, "kg"),
     limit("width", 0.0, false, INF, false, "m"),
@@ -174,6 +191,15 @@ pub const LIMITS: &[Limit] = &[
     limit("area_fraction", 0.0, false, MAX_AREA_FRACTION, false, ""),
 ];
 
+fn two() -> u8 {
+    2
+}
+fn is_two(d: &u8) -> bool {
+    *d == 2
+}
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
 fn smooth() -> f64 {
     -1.0
 }
@@ -239,6 +265,8 @@ impl EngineConfig {
         let f = 20.0;
         EngineConfig {
             seed: 1,
+            dimensions: 2,
+            depth: 0.0,
             particles,
             diameter: d,
             mass: 3e-5,
@@ -358,6 +386,21 @@ impl EngineConfig {
         positive("diameter", self.diameter, "m")?;
         positive("mass", self.mass, "kg")?;
         positive("width", self.width, "m")?;
+        match self.dimensions {
+            2 => {
+                if self.depth != 0.0 {
+                    return Err(Error::config("depth", self.depth, "must be absent or 0 in 2D (dimensions = 2)"));
+                }
+            }
+            3 => {
+                positive("depth", self.depth, "m")?;
+                if self.depth < 3.0 * self.diameter {
+                    return Err(Error::config("depth", self.depth, "must be at least 3 diameters"));
+                }
+                return Err(Error::config("dimensions", 3, "2 (this build of the engine runs 2D only; the 3D engine is not in it yet)"));
+            }
+            d => return Err(Error::config("dimensions", d, "must be 2 or 3")),
+        }
         if !self.gravity.is_finite() {
             return Err(Error::config("gravity", self.gravity, "must be a finite number"));
         }
@@ -448,6 +491,26 @@ mod tests {
     fn presets_are_valid() {
         EngineConfig::paper_bed(2.0).validate().unwrap();
         EngineConfig::elastic_periodic(1000, 0.5).validate().unwrap();
+    }
+
+    #[test]
+    fn dimensions_and_depth_default_to_2d_and_are_checked() {
+        // An old config (no dimensions, no depth) is 2D and serialises without the new fields.
+        let c = EngineConfig::paper_bed(2.0);
+        assert_eq!((c.dimensions, c.depth), (2, 0.0));
+        let json = serde_json::to_string(&c).unwrap();
+        assert!(!json.contains("dimensions") && !json.contains("depth"), "{json}");
+        let key = |c: EngineConfig| match c.validate() {
+            Err(Error::Config { key, .. }) => key,
+            other => panic!("expected a config error, got {other:?}"),
+        };
+        assert_eq!(key(EngineConfig { depth: 0.1, ..c.clone() }), "depth");
+        assert_eq!(key(EngineConfig { dimensions: 4, ..c.clone() }), "dimensions");
+        assert_eq!(key(EngineConfig { dimensions: 3, ..c.clone() }), "depth");
+        assert_eq!(key(EngineConfig { dimensions: 3, depth: 2.0 * c.diameter, ..c.clone() }), "depth");
+        assert_eq!(key(EngineConfig { dimensions: 3, depth: c.width, ..c.clone() }), "dimensions");
+        let explicit = json.replacen('{', r#"{"dimensions":2,"depth":0.0,"#, 1);
+        assert_eq!(EngineConfig::from_json(&explicit).unwrap(), c);
     }
 
     #[test]

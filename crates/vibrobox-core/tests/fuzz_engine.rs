@@ -160,6 +160,8 @@ fn config_in(geometry: impl Strategy<Value = Geometry>) -> impl Strategy<Value =
             let end = warmup + measure;
             EngineConfig {
                 seed,
+                dimensions: 2,
+                depth: 0.0,
                 particles: g.particles,
                 diameter: g.diameter,
                 mass: 3e-5,
