@@ -1,18 +1,21 @@
-//! The cell grid: which disks can be the next collision partners of a disk.
+//! The cell grid: which disks (or spheres) can be the next collision partners of a particle.
 //!
 //! How it works:
-//! - The box is cut into nx × nz cells whose sides are at least one diameter (times 1 + 1e-6,
-//!   so rounding at a cell face cannot hide a contact two cells away), larger when the box is
-//!   so big for its disks that one-diameter cells would be mostly empty (at most 8 cells per
-//!   disk). A disk can only touch disks in its own cell and the eight around it.
+//! - The box is cut into nx × ny × nz cells (ny = 1 in 2D, where y does not exist) whose sides
+//!   are at least one diameter (times 1 + 1e-6, so rounding at a cell face cannot hide a contact
+//!   two cells away), larger when the box is so big for its particles that one-diameter cells
+//!   would be mostly empty (at most 8 cells per particle). A particle can only touch particles
+//!   in its own cell and the 8 (2D) or 26 (3D) around it. Cell c = (iz ny + iy) nx + ix, so a
+//!   2D grid numbers its cells exactly as before the third axis existed.
 //! - Each cell keeps a doubly linked list of its disks (insert, remove: O(1), no allocation).
 //! - A disk leaving its cell is an event (a *cell crossing*, predicted by `toi_disk_cell_*`);
 //!   on it, the disk moves to the next cell and is predicted only against the row or column of
 //!   cells that just became adjacent.
-//! - In x the grid is periodic (nx ≥ 3, so the 3 × 3 block never repeats a cell); in z it is
+//! - In x (and y) the grid is periodic (nx ≥ 3, so the 3 × 3 block never repeats a cell); in z it is
 //!   periodic only when the box is. A disk that flies across the periodic face keeps its
-//!   unwrapped coordinate until its next collision; `image_x`/`image_z` count the wraps so the
-//!   cell's faces can be written in that disk's own frame.
+//!   unwrapped coordinate until its next collision; `image_x`/`image_y`/`image_z` count the
+//!   wraps so the cell's faces can be written in that disk's own frame.
+//! - Crossing directions: ±1 along x, ±2 along z, ±3 along y.
 
 const NONE: u32 = u32::MAX;
 
@@ -21,10 +24,14 @@ const NONE: u32 = u32::MAX;
 pub struct CellGrid {
     /// Number of cells in x.
     pub nx: usize,
+    /// Number of cells in y (1 in 2D).
+    pub ny: usize,
     /// Number of cells in z.
     pub nz: usize,
     /// Cell width [m].
     pub cell_w: f64,
+    /// Cell depth (along y) [m].
+    pub cell_d: f64,
     /// Cell height [m].
     pub cell_h: f64,
     /// Height of the grid's lower edge [m].
@@ -32,12 +39,15 @@ pub struct CellGrid {
     /// Whether the grid wraps in z.
     pub periodic_z: bool,
     width: f64,
+    depth: f64,
     span_z: f64,
     inv_w: f64,
+    inv_d: f64,
     inv_h: f64,
     head: Vec<u32>,
     /// Column and row of each cell (a table lookup instead of a division on the hot path).
     cell_ix: Vec<u32>,
+    cell_iy: Vec<u32>,
     cell_iz: Vec<u32>,
     next: Vec<u32>,
     prev: Vec<u32>,
@@ -46,52 +56,99 @@ pub struct CellGrid {
     pub image_x: Vec<i32>,
     /// Per disk: number of periodic wraps in z since its coordinates were last re-based.
     pub image_z: Vec<i32>,
+    /// Per disk: number of periodic wraps in y (empty in 2D).
+    pub image_y: Vec<i32>,
+    /// Whether the grid has a y axis.
+    three_d: bool,
+}
+
+/// The faces of one cell in a particle's own frame, along x, y, z: [lo, hi) on each axis.
+/// Faces at the closed ends of a non-periodic axis, and the y faces in 2D, are infinite.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Faces {
+    /// Lower faces (x, y, z) [m].
+    pub lo: [f64; 3],
+    /// Upper faces (x, y, z) [m].
+    pub hi: [f64; 3],
 }
 
 impl CellGrid {
-    /// A grid over [0, width) × [z_min, z_min + span_z) with cells of side ≥ `min_side`, for
-    /// `particles` disks (none inserted yet).
-    pub fn new(width: f64, z_min: f64, span_z: f64, min_side: f64, periodic_z: bool, particles: usize) -> Self {
+    /// A grid over [0, width) × [0, depth) × [z_min, z_min + span_z) with cells of side ≥
+    /// `min_side`, for `particles` particles (none inserted yet); `depth` is `None` in 2D.
+    pub fn new(width: f64, depth: Option<f64>, z_min: f64, span_z: f64, min_side: f64, periodic_z: bool, particles: usize) -> Self {
         let side = min_side * (1.0 + 1e-6);
         // A tall or wide box with few disks would need a huge grid of empty cells: cells larger
         // than a diameter (and not square) are still correct, so cap the count at a few per disk.
         let max_cells = (8 * particles).max(1 << 16);
         let nx = ((width / side).floor().min(max_cells as f64) as usize).max(1);
-        let nz = ((span_z / side).floor().min((max_cells / nx) as f64) as usize).max(1);
+        let ny = match depth {
+            Some(dy) => ((dy / side).floor().min((max_cells / nx) as f64) as usize).max(1),
+            None => 1,
+        };
+        let nz = ((span_z / side).floor().min((max_cells / (nx * ny)) as f64) as usize).max(1);
+        let three_d = depth.is_some();
+        let depth = depth.unwrap_or(1.0);
+        let cells = nx * ny * nz;
         CellGrid {
             nx,
+            ny,
             nz,
             cell_w: width / nx as f64,
+            cell_d: depth / ny as f64,
             cell_h: span_z / nz as f64,
             z_min,
             periodic_z,
             width,
+            depth,
             span_z,
             inv_w: nx as f64 / width,
+            inv_d: ny as f64 / depth,
             inv_h: nz as f64 / span_z,
-            head: vec![NONE; nx * nz],
-            cell_ix: (0..nx * nz).map(|c| (c % nx) as u32).collect(),
-            cell_iz: (0..nx * nz).map(|c| (c / nx) as u32).collect(),
+            head: vec![NONE; cells],
+            cell_ix: (0..cells).map(|c| (c % nx) as u32).collect(),
+            cell_iy: (0..cells).map(|c| ((c / nx) % ny) as u32).collect(),
+            cell_iz: (0..cells).map(|c| (c / (nx * ny)) as u32).collect(),
             next: vec![NONE; particles],
             prev: vec![NONE; particles],
             cell_of: vec![NONE; particles],
             image_x: vec![0; particles],
             image_z: vec![0; particles],
+            image_y: if three_d { vec![0; particles] } else { Vec::new() },
+            three_d,
         }
     }
 
-    /// The cell containing a point (x wrapped into the box, z clamped to the grid).
+    /// Number of cells.
+    #[inline]
+    pub fn cells(&self) -> usize {
+        self.nx * self.ny * self.nz
+    }
+
+    /// The cell containing a point of a 2D grid (x wrapped into the box, z clamped to the grid).
     #[inline]
     pub fn locate(&self, x: f64, z: f64) -> usize {
+        self.locate3(x, 0.0, z)
+    }
+
+    /// The cell containing a point (x and y wrapped into the box, z clamped to the grid; y is
+    /// ignored in 2D).
+    #[inline]
+    pub fn locate3(&self, x: f64, y: f64, z: f64) -> usize {
         let xw = if (0.0..self.width).contains(&x) { x } else { x - self.width * (x / self.width).floor() };
         // Truncation of a non-negative number is floor, without a libm call.
         let ix = ((xw * self.inv_w) as usize).min(self.nx - 1);
+        let iy = if self.three_d {
+            let yw = if (0.0..self.depth).contains(&y) { y } else { y - self.depth * (y / self.depth).floor() };
+            ((yw * self.inv_d) as usize).min(self.ny - 1)
+        } else {
+            0
+        };
         let mut zr = z - self.z_min;
         if self.periodic_z && !(0.0..self.span_z).contains(&zr) {
             zr -= self.span_z * (zr / self.span_z).floor();
         }
         let iz = if zr <= 0.0 { 0 } else { ((zr * self.inv_h) as usize).min(self.nz - 1) };
-        iz * self.nx + ix
+        (iz * self.ny + iy) * self.nx + ix
     }
 
     /// The cell of disk `i`.
@@ -133,11 +190,12 @@ impl CellGrid {
         }
     }
 
-    /// The periodic wraps (x, z) disk `i` made since its coordinates were last re-based, reset
-    /// to none: the caller takes them out of the coordinates.
+    /// The periodic wraps (x, y, z) disk `i` made since its coordinates were last re-based,
+    /// reset to none: the caller takes them out of the coordinates (y is 0 in 2D).
     #[inline]
-    pub fn take_images(&mut self, i: usize) -> (i32, i32) {
-        let k = (self.image_x[i], self.image_z[i]);
+    pub fn take_images(&mut self, i: usize) -> [i32; 3] {
+        let ky = if self.three_d { std::mem::take(&mut self.image_y[i]) } else { 0 };
+        let k = [self.image_x[i], ky, self.image_z[i]];
         self.image_x[i] = 0;
         self.image_z[i] = 0;
         k
@@ -147,6 +205,13 @@ impl CellGrid {
     /// Faces at the closed ends of a non-periodic grid are infinite: nothing to cross there.
     #[inline]
     pub fn faces(&self, i: usize) -> (f64, f64, f64, f64) {
+        let f = self.faces3(i);
+        (f.lo[0], f.hi[0], f.lo[2], f.hi[2])
+    }
+
+    /// Faces of disk `i`'s cell along x, y and z, in its own frame (y infinite in 2D).
+    #[inline]
+    pub fn faces3(&self, i: usize) -> Faces {
         let c = self.cell_of[i] as usize;
         let (ix, iz) = (self.cell_ix[c] as usize, self.cell_iz[c] as usize);
         let x0 = ix as f64 * self.cell_w + self.image_x[i] as f64 * self.width;
@@ -161,14 +226,32 @@ impl CellGrid {
             }
         }
         let xhi = if ix == self.nx - 1 { (self.image_x[i] as f64 + 1.0) * self.width } else { x0 + self.cell_w };
-        (x0, xhi, zlo, zhi)
+        let (ylo, yhi) = if self.three_d {
+            let iy = self.cell_iy[c] as usize;
+            let y0 = iy as f64 * self.cell_d + self.image_y[i] as f64 * self.depth;
+            let yhi = if iy == self.ny - 1 { (self.image_y[i] as f64 + 1.0) * self.depth } else { y0 + self.cell_d };
+            (y0, yhi)
+        } else {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        };
+        Faces { lo: [x0, ylo, zlo], hi: [xhi, yhi, zhi] }
     }
 
-    /// Moves disk `i` one cell along x (`dir` = ±1) or z (`dir` = ±2), wrapping where periodic.
+    /// Moves disk `i` one cell along x (`dir` = ±1), z (±2) or y (±3), wrapping where periodic.
     pub fn cross(&mut self, i: usize, dir: i8) {
         let c = self.cell_of[i] as usize;
-        let (mut ix, mut iz) = (self.cell_ix[c] as isize, self.cell_iz[c] as isize);
+        let (mut ix, mut iy, mut iz) = (self.cell_ix[c] as isize, self.cell_iy[c] as isize, self.cell_iz[c] as isize);
         match dir {
+            3 | -3 => {
+                iy += (dir / 3) as isize;
+                if iy == self.ny as isize {
+                    iy = 0;
+                    self.image_y[i] += 1;
+                } else if iy < 0 {
+                    iy = self.ny as isize - 1;
+                    self.image_y[i] -= 1;
+                }
+            }
             1 | -1 => {
                 ix += dir as isize;
                 if ix == self.nx as isize {
@@ -190,7 +273,13 @@ impl CellGrid {
                 }
             }
         }
-        self.move_to(i, iz as usize * self.nx + ix as usize);
+        self.move_to(i, self.index(ix as usize, iy as usize, iz as usize));
+    }
+
+    /// The cell at column ix, depth iy, row iz.
+    #[inline(always)]
+    fn index(&self, ix: usize, iy: usize, iz: usize) -> usize {
+        (iz * self.ny + iy) * self.nx + ix
     }
 
     /// Periodic column index for ix ∈ [−1, nx] (no division: this is the hot path).
@@ -216,12 +305,14 @@ impl CellGrid {
         Members { next: &self.next, k: self.head[c] }
     }
 
-    /// The 3 × 3 block of cells around cell `c` (each distinct cell once: narrow periodic grids
-    /// with fewer than three cells across have fewer), and how many there are.
+    /// The 3 × 3 (× 3 in 3D) block of cells around cell `c` (each distinct cell once: narrow
+    /// periodic grids with fewer than three cells across have fewer), and how many there are.
+    /// Ordered by row, then depth, then column.
     #[inline]
-    pub fn near_cells(&self, c: usize) -> ([u32; 9], usize) {
-        let (ix, iz) = (self.cell_ix[c] as isize, self.cell_iz[c] as isize);
+    pub fn near_cells(&self, c: usize) -> ([u32; 27], usize) {
+        let (ix, iy, iz) = (self.cell_ix[c] as isize, self.cell_iy[c] as isize, self.cell_iz[c] as isize);
         let (cols, ncols) = Self::offsets(ix, self.nx);
+        let (deps, ndeps) = Self::offsets(iy, self.ny);
         let (rows, nrows) = if self.periodic_z {
             Self::offsets(iz, self.nz)
         } else {
@@ -235,12 +326,14 @@ impl CellGrid {
             }
             (r, k)
         };
-        let mut out = [0u32; 9];
+        let mut out = [0u32; 27];
         let mut k = 0;
         for &r in &rows[..nrows] {
-            for &col in &cols[..ncols] {
-                out[k] = (r * self.nx + col) as u32;
-                k += 1;
+            for &dep in &deps[..ndeps] {
+                for &col in &cols[..ncols] {
+                    out[k] = self.index(col, dep, r) as u32;
+                    k += 1;
+                }
             }
         }
         (out, k)
@@ -259,27 +352,46 @@ impl CellGrid {
     }
 
     /// The cells that became adjacent when a disk entered cell `c` by a crossing in direction
-    /// `dir` (±1 along x, ±2 along z): the far column or row of its new 3 × 3 block.
+    /// `dir` (±1 along x, ±2 along z, ±3 along y): the far face of its new block of cells (a
+    /// column or row of 3 in 2D, a layer of 3 × 3 in 3D).
     #[inline]
-    pub fn new_near_cells(&self, c: usize, dir: i8) -> ([u32; 3], usize) {
-        let (ix, iz) = (self.cell_ix[c] as isize, self.cell_iz[c] as isize);
-        let mut out = [0u32; 3];
+    pub fn new_near_cells(&self, c: usize, dir: i8) -> ([u32; 9], usize) {
+        let (ix, iy, iz) = (self.cell_ix[c] as isize, self.cell_iy[c] as isize, self.cell_iz[c] as isize);
+        // The depths of the block: just iy in 2D.
+        let (deps, ndeps) = if self.three_d { Self::offsets(iy, self.ny) } else { ([0, 0, 0], 1) };
+        let mut out = [0u32; 9];
         let mut k = 0;
         match dir {
             1 | -1 => {
                 let col = self.wrap_x(ix + dir as isize);
                 for dz in -1..=1 {
                     if let Some(r) = self.row(iz + dz) {
-                        out[k] = (r * self.nx + col) as u32;
-                        k += 1;
+                        for &dep in &deps[..ndeps] {
+                            out[k] = self.index(col, dep, r) as u32;
+                            k += 1;
+                        }
+                    }
+                }
+            }
+            3 | -3 => {
+                let dep = wrap_one(iy + (dir / 3) as isize, self.ny);
+                let (cols, ncols) = Self::offsets(ix, self.nx);
+                for dz in -1..=1 {
+                    if let Some(r) = self.row(iz + dz) {
+                        for &col in &cols[..ncols] {
+                            out[k] = self.index(col, dep, r) as u32;
+                            k += 1;
+                        }
                     }
                 }
             }
             _ => {
                 if let Some(r) = self.row(iz + (dir / 2) as isize) {
-                    for dx in -1..=1 {
-                        out[k] = (r * self.nx + self.wrap_x(ix + dx)) as u32;
-                        k += 1;
+                    for &dep in &deps[..ndeps] {
+                        for dx in -1..=1 {
+                            out[k] = self.index(self.wrap_x(ix + dx), dep, r) as u32;
+                            k += 1;
+                        }
                     }
                 }
             }
@@ -291,12 +403,14 @@ impl CellGrid {
     pub fn memory_bytes(&self) -> usize {
         4 * (self.head.capacity()
             + self.cell_ix.capacity()
+            + self.cell_iy.capacity()
             + self.cell_iz.capacity()
             + self.next.capacity()
             + self.prev.capacity()
             + self.cell_of.capacity()
             + self.image_x.capacity()
-            + self.image_z.capacity())
+            + self.image_z.capacity()
+            + self.image_y.capacity())
     }
 }
 
@@ -311,6 +425,8 @@ pub struct CellLinks {
     pub cell_of: Vec<u32>,
     pub image_x: Vec<i32>,
     pub image_z: Vec<i32>,
+    /// Empty in 2D.
+    pub image_y: Vec<i32>,
 }
 
 impl CellGrid {
@@ -323,6 +439,7 @@ impl CellGrid {
             cell_of: self.cell_of.clone(),
             image_x: self.image_x.clone(),
             image_z: self.image_z.clone(),
+            image_y: self.image_y.clone(),
         }
     }
 
@@ -331,7 +448,7 @@ impl CellGrid {
     /// list (the one of the cell it records), `prev` the inverse of `next`, no cycle. On
     /// refusal the grid is unchanged and the message says what is wrong.
     pub fn restore(&mut self, links: CellLinks) -> Result<(), String> {
-        let (cells, n) = (self.nx * self.nz, self.next.len());
+        let (cells, n) = (self.cells(), self.next.len());
         for (name, len, want) in [
             ("head", links.head.len(), cells),
             ("next", links.next.len(), n),
@@ -339,6 +456,7 @@ impl CellGrid {
             ("cell_of", links.cell_of.len(), n),
             ("image_x", links.image_x.len(), n),
             ("image_z", links.image_z.len(), n),
+            ("image_y", links.image_y.len(), if self.three_d { n } else { 0 }),
         ] {
             if len != want {
                 return Err(format!("cell grid: {name} has {len} entries, expected {want}"));
@@ -379,8 +497,9 @@ impl CellGrid {
             let i = seen.iter().position(|&s| !s).unwrap_or(0);
             return Err(format!("cell grid: disk {i} is in no cell list"));
         }
-        let CellLinks { head, next, prev, cell_of, image_x, image_z } = links;
-        (self.head, self.next, self.prev, self.cell_of, self.image_x, self.image_z) = (head, next, prev, cell_of, image_x, image_z);
+        let CellLinks { head, next, prev, cell_of, image_x, image_z, image_y } = links;
+        (self.head, self.next, self.prev, self.cell_of) = (head, next, prev, cell_of);
+        (self.image_x, self.image_z, self.image_y) = (image_x, image_z, image_y);
         Ok(())
     }
 }
@@ -430,7 +549,7 @@ mod tests {
 
     #[test]
     fn insert_move_and_remove_keep_the_lists() {
-        let mut g = CellGrid::new(1.0, 0.0, 1.0, 0.1, false, 4);
+        let mut g = CellGrid::new(1.0, None, 0.0, 1.0, 0.1, false, 4);
         assert_eq!((g.nx, g.nz), (9, 9));
         for i in 0..4 {
             g.insert(i, 5);
@@ -446,7 +565,7 @@ mod tests {
         g.move_to(1, 7);
         assert!(members(&g, 5).is_empty());
         // What restore() accepts is exactly what the grid keeps.
-        let mut h = CellGrid::new(1.0, 0.0, 1.0, 0.1, false, 4);
+        let mut h = CellGrid::new(1.0, None, 0.0, 1.0, 0.1, false, 4);
         h.restore(g.links()).unwrap();
         assert_eq!(members(&h, 7), vec![0, 1, 2, 3]);
     }
@@ -461,7 +580,7 @@ mod tests {
             &[(1.0, 0.6, 0.05, false), (1.0, 0.6, 0.05, true), (0.25, 0.3, 0.1, true), (0.15, 0.5, 0.07, false)]
         {
             let n = 300;
-            let mut g = CellGrid::new(w, -0.1, h, side, periodic_z, n);
+            let mut g = CellGrid::new(w, None, -0.1, h, side, periodic_z, n);
             let pts: Vec<(f64, f64)> = (0..n).map(|_| (rng.random_range(0.0..w), rng.random_range(-0.1..h - 0.1))).collect();
             for (i, &(x, z)) in pts.iter().enumerate() {
                 g.insert(i, g.locate(x, z));
@@ -494,7 +613,7 @@ mod tests {
 
     #[test]
     fn crossing_the_periodic_faces_wraps_and_counts_images() {
-        let mut g = CellGrid::new(1.0, 0.0, 1.0, 0.25, true, 1);
+        let mut g = CellGrid::new(1.0, None, 0.0, 1.0, 0.25, true, 1);
         assert_eq!((g.nx, g.nz), (3, 3));
         g.insert(0, g.locate(0.9, 0.9)); // the top-right cell
         assert_eq!(g.cell_of(0), 8);
@@ -511,11 +630,92 @@ mod tests {
         g.cross(0, -1);
         g.cross(0, -2);
         assert_eq!((g.cell_of(0), g.image_x[0], g.image_z[0]), (8, 0, 0));
-        assert_eq!(g.take_images(0), (0, 0));
+        assert_eq!(g.take_images(0), [0, 0, 0]);
         // Locating wraps x always, z only when periodic.
         assert_eq!(g.locate(-0.1, 1.1), g.locate(0.9, 0.1));
-        let closed = CellGrid::new(1.0, 0.0, 1.0, 0.25, false, 1);
+        let closed = CellGrid::new(1.0, None, 0.0, 1.0, 0.25, false, 1);
         assert_eq!(closed.locate(0.5, 5.0), closed.locate(0.5, 0.99));
         assert_eq!(closed.locate(0.5, -5.0), closed.locate(0.5, 0.0));
+    }
+
+    #[test]
+    fn neighbour_cells_in_3d_hold_every_pair_within_one_side() {
+        // As in 2D, with the y axis periodic: every pair closer than the side finds each other
+        // in the 3 × 3 × 3 block, and each crossing's new cells are exactly the block's
+        // difference.
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        for &(w, d, h, side, periodic_z) in &[(0.5, 0.4, 0.3, 0.05, false), (0.5, 0.4, 0.3, 0.05, true), (0.2, 0.15, 0.3, 0.07, true)] {
+            let n = 400;
+            let mut g = CellGrid::new(w, Some(d), -0.1, h, side, periodic_z, n);
+            assert_eq!(g.cells(), g.nx * g.ny * g.nz);
+            let pts: Vec<[f64; 3]> =
+                (0..n).map(|_| [rng.random_range(0.0..w), rng.random_range(0.0..d), rng.random_range(-0.1..h - 0.1)]).collect();
+            for (i, p) in pts.iter().enumerate() {
+                g.insert(i, g.locate3(p[0], p[1], p[2]));
+            }
+            for i in 0..n {
+                let (cells, k) = g.near_cells(g.cell_of(i));
+                let mut cand: Vec<usize> = cells[..k].iter().flat_map(|&c| g.members(c as usize)).collect();
+                cand.sort();
+                let len = cand.len();
+                cand.dedup();
+                assert_eq!(cand.len(), len, "a particle listed twice among the neighbours");
+                for j in 0..n {
+                    let per = |a: f64, l: f64| a.min(l - a);
+                    let dx = per((pts[i][0] - pts[j][0]).abs(), w);
+                    let dy = per((pts[i][1] - pts[j][1]).abs(), d);
+                    let mut dz = (pts[i][2] - pts[j][2]).abs();
+                    if periodic_z {
+                        dz = per(dz, h);
+                    }
+                    if dx * dx + dy * dy + dz * dz < side * side {
+                        assert!(cand.binary_search(&j).is_ok(), "pair ({i}, {j}) missed");
+                    }
+                }
+            }
+            // The new cells of a crossing: the new block minus the old one, when the grid is
+            // at least three cells across in every direction.
+            if g.nx >= 3 && g.ny >= 3 && g.nz >= 3 {
+                for dir in [1i8, -1, 2, -2, 3, -3] {
+                    let i = (0..n).find(|&i| {
+                        let c = g.cell_of(i);
+                        let (ix, iy, iz) = (g.cell_ix[c] as usize, g.cell_iy[c] as usize, g.cell_iz[c] as usize);
+                        (1..g.nx - 1).contains(&ix) && (1..g.ny - 1).contains(&iy) && (2..g.nz - 2).contains(&iz)
+                    });
+                    let Some(i) = i else { continue };
+                    let before: std::collections::BTreeSet<u32> = {
+                        let (c, k) = g.near_cells(g.cell_of(i));
+                        c[..k].iter().copied().collect()
+                    };
+                    let mut h2 = g.clone();
+                    h2.cross(i, dir);
+                    let (c, k) = h2.near_cells(h2.cell_of(i));
+                    let after: std::collections::BTreeSet<u32> = c[..k].iter().copied().collect();
+                    let (nc, nk) = h2.new_near_cells(h2.cell_of(i), dir);
+                    let fresh: std::collections::BTreeSet<u32> = nc[..nk].iter().copied().collect();
+                    assert_eq!(fresh, after.difference(&before).copied().collect(), "direction {dir}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn crossing_the_periodic_y_faces_wraps_and_counts_images() {
+        let mut g = CellGrid::new(1.0, Some(1.0), 0.0, 1.0, 0.25, false, 1);
+        assert_eq!((g.nx, g.ny, g.nz), (3, 3, 3));
+        g.insert(0, g.locate3(0.5, 0.9, 0.5));
+        let f = g.faces3(0);
+        assert_eq!(f.hi[1], 1.0);
+        g.cross(0, 3);
+        assert_eq!(g.image_y[0], 1);
+        let f = g.faces3(0);
+        assert!((f.lo[1] - 1.0).abs() < 1e-15, "{f:?}");
+        assert_eq!(g.cell_of(0), g.locate3(0.5, 0.1, 0.5));
+        assert_eq!(g.take_images(0), [0, 1, 0]);
+        assert_eq!(g.locate3(0.5, -0.1, 0.5), g.locate3(0.5, 0.9, 0.5));
+        let mut h = CellGrid::new(1.0, Some(1.0), 0.0, 1.0, 0.25, false, 1);
+        h.restore(g.links()).unwrap();
+        let mut flat = CellGrid::new(1.0, None, 0.0, 1.0, 0.25, false, 1);
+        assert!(flat.restore(g.links()).is_err(), "3D links are not a 2D grid's");
     }
 }

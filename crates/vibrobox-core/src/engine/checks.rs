@@ -50,7 +50,7 @@ impl<C: Calendar> Engine<C> {
             (Some(h), _) => (0.0, h),
             (None, _) => (-self.cfg.amplitude, self.cfg.height + self.cfg.amplitude),
         };
-        let mut g = CellGrid::new(self.width, z_min, span, self.sigma, self.period_z.is_some(), self.n);
+        let mut g = CellGrid::new(self.width, None, z_min, span, self.sigma, self.period_z.is_some(), self.n);
         for i in 0..self.n {
             g.insert(i, g.locate(f.x[i], f.z[i]));
         }

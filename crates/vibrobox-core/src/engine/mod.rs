@@ -276,7 +276,7 @@ impl<C: Calendar> Engine<C> {
         // The twin is a grid of one cell: every disk is every disk's candidate, and the only
         // "cell crossings" are through the periodic faces, where the disk is predicted again.
         let cell = if all_pairs { cfg.width.max(span) * 2.0 } else { cfg.diameter };
-        let grid = CellGrid::new(cfg.width, z_min, span, cell, periodic, n);
+        let grid = CellGrid::new(cfg.width, None, z_min, span, cell, periodic, n);
         let end = cfg.warmup_seconds + cfg.measure_seconds;
         let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
         let measure = Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cfg.width);

@@ -97,7 +97,7 @@ impl<C: Calendar> Engine<C> {
         let (mut p, v) = d.at(t, self.gravity);
         // The cell is kept right by the crossing events; only the periodic wraps they counted
         // are taken out of the coordinates (x − k L is exact here: Sterbenz).
-        let (kx, kz) = self.grid.take_images(i);
+        let [kx, _, kz] = self.grid.take_images(i);
         p.x -= kx as f64 * self.width;
         if let Some(h) = self.period_z {
             p.z -= kz as f64 * h;
