@@ -41,7 +41,7 @@ def test_example_runs_and_writes_every_file(example: Path, tmp_path: Path) -> No
                if f not in engine_features()]
     if missing:
         pytest.skip(f"this build of the engine lacks {', '.join(missing)} (vibrobox._core "
-                    f"refuses its engine config fields); the example runs once it has them")
+                    f"refuses a config that asks for it); the example runs once it has them")
     out = tmp_path / "out"
     proc = run_cli("run", str(example), "--out", str(out), "--quiet", timeout=240)
     assert proc.returncode == 0, proc.stderr + proc.stdout

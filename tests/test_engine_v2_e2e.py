@@ -3,7 +3,7 @@
 and vibrobox.
 
 Each test needs its feature in the compiled engine and is skipped, saying so, while the engine
-refuses the feature's config fields (:func:`vibrobox.config.features.engine_features` asks the
+refuses a config that uses the feature (:func:`vibrobox.config.features.engine_features` asks the
 engine itself).
 
 What is checked: the run completes and writes every file; the summary's units in the
@@ -37,8 +37,8 @@ pytestmark = requires_core
 def _needs(feature: str, what: str) -> pytest.MarkDecorator:
     return pytest.mark.skipif(
         feature not in engine_features(),
-        reason=f"this build of the engine has no {what} yet (vibrobox._core refuses its engine "
-               f"config fields); rebuild with `pip install -e .` once it lands")
+        reason=f"this build of the engine has no {what} yet (vibrobox._core refuses an engine "
+               f"config that asks for it); rebuild with `pip install -e .` once it lands")
 
 
 requires_3d = _needs("3d", "3D support")
