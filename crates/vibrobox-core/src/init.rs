@@ -1,8 +1,10 @@
-//! Initial state: non-overlapping random positions (a triangular lattice when dense) and speeds
-//! of one magnitude in random directions, from the portable seeded generator.
+//! Initial state: non-overlapping random positions (a triangular lattice of disks when dense;
+//! square layers of spheres stacked in each other's hollows, fcc at one-diameter spacing, in 3D)
+//! and speeds of one magnitude in random directions, from the portable seeded generator.
 
 use crate::error::{Error, Result};
 use crate::vec2::Vec2;
+use crate::vector::Vec3;
 use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -191,6 +193,235 @@ pub fn remove_drift(v: &mut [Vec2], speed: f64) {
         let k = speed / ms.sqrt();
         for x in v.iter_mut() {
             *x = k * *x;
+        }
+    }
+}
+
+/// Where sphere centres may be put at t = 0 in a 3D box (periodic in x and y).
+#[derive(Clone, Copy, Debug)]
+pub struct Region3 {
+    /// Box width L_x [m].
+    pub width: f64,
+    /// Box depth L_y [m].
+    pub depth: f64,
+    /// Lowest allowed centre height [m].
+    pub z_lo: f64,
+    /// Highest allowed centre height [m] (exclusive when periodic).
+    pub z_hi: f64,
+    /// Whether z is periodic (then the region is the whole period).
+    pub periodic_z: bool,
+    /// Whether gravity pulls the spheres down: then the lattice is filled from the bottom.
+    pub settle_down: bool,
+}
+
+/// Above this volume fraction random insertion of spheres is slow; go straight to the lattice.
+const RANDOM_INSERTION_LIMIT_3D: f64 = 0.2;
+
+/// `n` sphere centres at least `diameter` apart (minimum image in periodic directions): random
+/// insertion when dilute, else square layers stacked in the hollows of the layer below (an fcc
+/// packing at one-diameter spacing), the widest spacing that holds them.
+pub fn place_spheres(n: usize, diameter: f64, region: Region3, rng: &mut Xoshiro256PlusPlus) -> Result<Vec<Vec3>> {
+    let height = region.z_hi - region.z_lo + if region.periodic_z { 0.0 } else { diameter };
+    let eta = n as f64 * std::f64::consts::PI / 6.0 * diameter.powi(3) / (region.width * region.depth * height);
+    let random_first = eta <= RANDOM_INSERTION_LIMIT_3D;
+    let placed = if random_first { random_insertion3(n, diameter, region, rng) } else { None };
+    let mut p = match placed {
+        Some(p) => p,
+        None => match lattice3(n, diameter, region, rng) {
+            Ok(p) => p,
+            Err(e) => (!random_first).then(|| random_insertion3(n, diameter, region, rng)).flatten().ok_or(e)?,
+        },
+    };
+    // Numbered layer by layer, then along y and x: neighbours in space stay near in memory.
+    let layer = |q: &Vec3| ((q.z - region.z_lo) / diameter).floor() as i64;
+    let row = |q: &Vec3| (q.y / diameter).floor() as i64;
+    p.sort_by(|a, b| layer(a).cmp(&layer(b)).then(row(a).cmp(&row(b))).then(a.x.total_cmp(&b.x)));
+    Ok(p)
+}
+
+fn distance2_3(a: Vec3, b: Vec3, reg: Region3) -> f64 {
+    let mut dx = a.x - b.x;
+    dx -= reg.width * (dx / reg.width).round();
+    let mut dy = a.y - b.y;
+    dy -= reg.depth * (dy / reg.depth).round();
+    let mut dz = a.z - b.z;
+    if reg.periodic_z {
+        let h = reg.z_hi - reg.z_lo;
+        dz -= h * (dz / h).round();
+    }
+    dx * dx + dy * dy + dz * dz
+}
+
+fn random_insertion3(n: usize, d: f64, reg: Region3, rng: &mut Xoshiro256PlusPlus) -> Option<Vec<Vec3>> {
+    let span = reg.z_hi - reg.z_lo;
+    let max_buckets = (8 * n).max(1 << 16);
+    let nx = ((reg.width / d).floor().min(max_buckets as f64) as usize).max(1);
+    let ny = ((reg.depth / d).floor().min((max_buckets / nx) as f64) as usize).max(1);
+    let nz = ((span.max(d) / d).floor().min((max_buckets / (nx * ny)) as f64) as usize).max(1);
+    let (bw, bd, bh) = (reg.width / nx as f64, reg.depth / ny as f64, span.max(d) / nz as f64);
+    let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); nx * ny * nz];
+    let mut out: Vec<Vec3> = Vec::with_capacity(n);
+    let max_attempts = 2000 * n + 10_000;
+    let mut attempts = 0usize;
+    while out.len() < n {
+        attempts += 1;
+        if attempts > max_attempts {
+            return None;
+        }
+        let p = Vec3::new(rng.random::<f64>() * reg.width, rng.random::<f64>() * reg.depth, reg.z_lo + rng.random::<f64>() * span);
+        let bx = ((p.x / bw) as usize).min(nx - 1) as isize;
+        let by = ((p.y / bd) as usize).min(ny - 1) as isize;
+        let bz = (((p.z - reg.z_lo) / bh) as usize).min(nz - 1) as isize;
+        let mut ok = true;
+        'scan: for dz in -1..=1 {
+            let mut z = bz + dz;
+            if reg.periodic_z {
+                z = z.rem_euclid(nz as isize);
+            } else if z < 0 || z >= nz as isize {
+                continue;
+            }
+            for dy in -1..=1 {
+                let y = (by + dy).rem_euclid(ny as isize);
+                for dx in -1..=1 {
+                    let x = (bx + dx).rem_euclid(nx as isize);
+                    for &k in &buckets[(z as usize * ny + y as usize) * nx + x as usize] {
+                        if distance2_3(p, out[k as usize], reg) < d * d * (1.0 + 1e-9) {
+                            ok = false;
+                            break 'scan;
+                        }
+                    }
+                }
+            }
+        }
+        if ok {
+            buckets[(bz as usize * ny + by as usize) * nx + bx as usize].push(out.len() as u32);
+            out.push(p);
+        }
+    }
+    Some(out)
+}
+
+/// Square layers of cx × cy sites (spacings a_x = L_x/cx, a_y = L_y/cy ≥ d, tiling the periods
+/// exactly), each shifted by (a_x/2, a_y/2) from the one below and b above it, with b the
+/// smallest spacing keeping neighbours in adjacent layers, √(a_x²/4 + a_y²/4 + b²), and layers
+/// two apart, 2b, at least d apart. The widest layers that hold the spheres are tried first.
+fn lattice3(n: usize, d: f64, reg: Region3, rng: &mut Xoshiro256PlusPlus) -> Result<Vec<Vec3>> {
+    let span = reg.z_hi - reg.z_lo;
+    let min_a = d * (1.0 + 1e-9);
+    let (max_cx, max_cy) = ((reg.width / min_a).floor() as usize, (reg.depth / min_a).floor() as usize);
+    let mut shapes: Vec<(usize, usize)> = (1..=max_cx.max(1)).flat_map(|cx| (1..=max_cy.max(1)).map(move |cy| (cx, cy))).collect();
+    // Fewest layers first (most sites per layer), then the squarest layer.
+    shapes.sort_by_key(|&(cx, cy)| (n.div_ceil(cx * cy), cx.abs_diff(cy)));
+    for (cx, cy) in shapes {
+        let (ax, ay) = (reg.width / cx as f64, reg.depth / cy as f64);
+        if ax < min_a || ay < min_a {
+            continue;
+        }
+        let layers = n.div_ceil(cx * cy);
+        let b = (min_a * min_a - 0.25 * (ax * ax + ay * ay)).max(0.0).sqrt().max(0.5 * min_a);
+        let (fits, dz) = if reg.periodic_z {
+            // Layers must tile the period; an odd count breaks the alternating shift, then the
+            // layers at the seam need a full spacing d apart.
+            let spacing = span / layers as f64;
+            (spacing >= b && (layers % 2 == 0 || spacing >= min_a), spacing)
+        } else {
+            ((layers as f64 - 1.0) * b <= span, b)
+        };
+        if !fits {
+            continue;
+        }
+        let mut sites = Vec::with_capacity(layers * cx * cy);
+        for l in 0..layers {
+            let (sx, sy) = if l % 2 == 1 { (0.5 * ax, 0.5 * ay) } else { (0.0, 0.0) };
+            for j in 0..cy {
+                for i in 0..cx {
+                    let x = (i as f64 + 0.25) * ax + sx;
+                    let y = (j as f64 + 0.25) * ay + sy;
+                    sites.push(Vec3::new(
+                        if x >= reg.width { x - reg.width } else { x },
+                        if y >= reg.depth { y - reg.depth } else { y },
+                        reg.z_lo + l as f64 * dz,
+                    ));
+                }
+            }
+        }
+        if reg.settle_down {
+            let full = (n / (cx * cy)) * cx * cy;
+            sites[full..].shuffle(rng);
+        } else {
+            sites.shuffle(rng);
+        }
+        sites.truncate(n);
+        return Ok(sites);
+    }
+    Err(Error::config("particles", n, "the spheres do not fit in the box at rest (no lattice with spacing >= one diameter holds them)"))
+}
+
+/// Velocities of magnitude `speed` in directions uniform on the sphere.
+pub fn random_velocities3(n: usize, speed: f64, rng: &mut Xoshiro256PlusPlus) -> Vec<Vec3> {
+    (0..n)
+        .map(|_| {
+            let cos_t = 2.0 * rng.random::<f64>() - 1.0;
+            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+            let a = rng.random::<f64>() * std::f64::consts::TAU;
+            Vec3::new(speed * sin_t * a.cos(), speed * sin_t * a.sin(), speed * cos_t)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vector::Vector;
+    use rand::SeedableRng;
+
+    fn no_overlap(p: &[Vec3], d: f64, reg: Region3) {
+        for i in 0..p.len() {
+            assert!((0.0..reg.width).contains(&p[i].x) && (0.0..reg.depth).contains(&p[i].y), "{:?}", p[i]);
+            assert!(p[i].z >= reg.z_lo && p[i].z <= reg.z_hi, "{:?}", p[i]);
+            for j in 0..i {
+                let r2 = distance2_3(p[i], p[j], reg);
+                assert!(r2 >= d * d * (1.0 - 1e-12), "spheres {i} and {j} overlap: {}", r2.sqrt() / d);
+            }
+        }
+    }
+
+    #[test]
+    fn spheres_are_placed_without_overlap_dilute_and_dense() {
+        let d = 0.002;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        // A dilute periodic gas (random insertion), a dense periodic box (eta = 0.45: the
+        // lattice) and a bed of 4 layers resting under gravity (the lattice from the bottom).
+        let gas = Region3 { width: 0.02, depth: 0.02, z_lo: 0.0, z_hi: 0.02, periodic_z: true, settle_down: false };
+        let side = (500.0 * std::f64::consts::PI / 6.0 * d * d * d / 0.45f64).cbrt();
+        let dense = Region3 { width: side, depth: side, z_lo: 0.0, z_hi: side, periodic_z: true, settle_down: false };
+        let bed = Region3 { width: 0.0201, depth: 0.0161, z_lo: 0.001, z_hi: 0.009, periodic_z: false, settle_down: true };
+        for (reg, n) in [(gas, 200), (dense, 500), (bed, 320)] {
+            let p = place_spheres(n, d, reg, &mut rng).unwrap();
+            assert_eq!(p.len(), n);
+            no_overlap(&p, d, reg);
+        }
+        // The bed (volume fraction 0.46 in its region: the lattice) starts low: 4 layers of 10 x 8,
+        // the top one at most 3 d / sqrt 2 above the lowest.
+        let p = place_spheres(320, d, bed, &mut rng).unwrap();
+        let top = p.iter().map(|q| q.z).fold(f64::MIN, f64::max);
+        assert!(top - bed.z_lo <= 3.0 * d / 2f64.sqrt() * (1.0 + 1e-6), "{}", (top - bed.z_lo) / d);
+        // Too many spheres for the box is a config error.
+        let tiny = Region3 { width: 0.0061, depth: 0.0061, z_lo: 0.0, z_hi: 0.004, periodic_z: false, settle_down: true };
+        assert!(place_spheres(100, d, tiny, &mut rng).is_err());
+    }
+
+    #[test]
+    fn sphere_velocities_have_the_speed_and_no_preferred_direction() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let v = random_velocities3(20_000, 2.0, &mut rng);
+        assert!(v.iter().all(|u| (u.norm() - 2.0).abs() < 1e-12));
+        // Each component of a uniform direction has mean 0 and mean square 1/3 of speed².
+        for k in 0..3 {
+            let m = v.iter().map(|u| u.axis(k)).sum::<f64>() / v.len() as f64;
+            let ms = v.iter().map(|u| u.axis(k).powi(2)).sum::<f64>() / v.len() as f64;
+            assert!(m.abs() < 0.05, "axis {k}: mean {m}");
+            assert!((ms / 4.0 - 1.0 / 3.0).abs() < 0.01, "axis {k}: mean square {ms}");
         }
     }
 }
