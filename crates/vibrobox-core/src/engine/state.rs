@@ -6,6 +6,7 @@ use crate::calendar::Calendar;
 use crate::config::EngineConfig;
 use crate::piston::Piston;
 use crate::vec2::Vec2;
+use crate::vector::Vector;
 use serde::{Deserialize, Serialize};
 
 /// Disks start this many diameters above the floor or piston, never exactly on it: a disk at
@@ -13,29 +14,28 @@ use serde::{Deserialize, Serialize};
 /// the engine would meet it again and again at t = 0.
 const START_GAP: f64 = 1e-6;
 
-/// One disk's stored state, valid at its local time `t`.
+/// One particle's stored state, valid at its local time `t`: a disk (`Disk<Vec2>`, the
+/// default) or a sphere (`Disk<Vec3>`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+// `Vector` already requires serde for the vector and its spin.
+#[serde(bound = "")]
 #[repr(C)]
-pub struct Disk {
+pub struct Disk<V: Vector = Vec2> {
     /// Centre position at time `t` [m].
-    pub pos: Vec2,
+    pub pos: V,
     /// Velocity at time `t` [m/s].
-    pub vel: Vec2,
+    pub vel: V,
     /// Local time [s].
     pub t: f64,
     /// Angular velocity (constant in flight) [rad/s].
-    pub omega: f64,
+    pub omega: V::Spin,
 }
 
-impl Disk {
+impl<V: Vector> Disk<V> {
     /// Position and velocity at time `t` on the free-flight parabola.
     #[inline(always)]
-    pub fn at(&self, t: f64, gravity: f64) -> (Vec2, Vec2) {
-        let s = t - self.t;
-        (
-            Vec2::new(self.pos.x + self.vel.x * s, self.pos.z + self.vel.z * s - 0.5 * gravity * s * s),
-            Vec2::new(self.vel.x, self.vel.z - gravity * s),
-        )
+    pub fn at(&self, t: f64, gravity: f64) -> (V, V) {
+        V::flight(self.pos, self.vel, t - self.t, gravity)
     }
 }
 
