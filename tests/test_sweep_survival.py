@@ -34,6 +34,10 @@ piston.frequency = [12.0, 14.0, 16.0, 18.0, 20.0, 22.0]
 def _done(points: Path) -> set[str]:
     found = set()
     for info in points.glob("*/point.json"):
+        # A point directory is assembled under a hidden temporary name (".ID.tmp-…") and
+        # renamed into place; only the renamed ones are finished points.
+        if info.parent.name.startswith("."):
+            continue
         if json.loads(info.read_text())["status"] == "done":
             found.add(info.parent.name)
     return found
