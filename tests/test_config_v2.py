@@ -91,8 +91,8 @@ def test_a_full_lid_gap_bed_always_fits_in_3d() -> None:
 
 @pytest.mark.parametrize(("data", "key", "text"), [
     ({"system": {"depth": 0.1}}, "system.depth", "a 2D box has no depth"),
-    ({"system": {"dimensions": 4}}, "system.dimensions", "must be one of 2 or 3"),
-    ({"system": {"dimensions": "3"}}, "system.dimensions", "must be one of 2 or 3"),
+    ({"system": {"dimensions": 4}}, "system.dimensions", "must be an integer in [2, 3]"),
+    ({"system": {"dimensions": "3"}}, "system.dimensions", "must be an integer in [2, 3]"),
     ({"piston": {"waveform": "square"}}, "piston.waveform", "'two-parabola' or 'sine'"),
     ({"system": {"dimensions": 3, "depth": 0.004}}, "system.depth", ">= 3 diameters"),
     ({"system": {"dimensions": 3, "depth": -1.0}}, "system.depth", "> 0"),

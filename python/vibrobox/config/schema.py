@@ -71,7 +71,9 @@ class SystemConfig(_Table):
     mass: float = _num(3e-5, "disk mass m [kg]", **engine_bound("mass"))
     width: float = _num(0.20, "box width L, periodic in x [m]", **engine_bound("width"))
     gravity: float = Field(9.8, description="gravitational acceleration along -z [m/s^2]")
-    dimensions: Literal[2, 3] = Field(2, description="2 (disks in the x-z plane) or 3 (spheres)")
+    # The allowed dimensions are the engine's (`_core.limits()["dimensions"]`), defined once.
+    dimensions: int = _num(2, "2 (disks in the x-z plane) or 3 (spheres)",
+                           **engine_bound("dimensions", integer=True))
     # The engine's lower bound of depth is 0, its value in 2D; a depth given here is > 0.
     depth: float | None = _num(None, "box depth L_y, periodic in y, 3D only (default: width) [m]",
                                gt=0, **(engine_bound("depth", lower=False)
