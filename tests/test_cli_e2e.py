@@ -116,17 +116,20 @@ def test_version() -> None:
 
 
 def test_bench_quick_json() -> None:
-    proc = run_cli("bench", "--json", "--quick", timeout=240)
+    """`vibrobox bench` in a subprocess: two of its cases, JSON on stdout."""
+    proc = run_cli("bench", "--json", "--quick", "--case", "gas-2d-1000", "--case", "bed-2d-n4",
+                   timeout=240)
     assert proc.returncode == 0, proc.stderr
-    cases = {c["name"]: c for c in json.loads(proc.stdout)}
-    assert set(cases) == {"elastic-periodic", "paper-bed"}
+    report = json.loads(proc.stdout)
+    cases = {c["name"]: c for c in report["cases"]}
+    assert set(cases) == {"gas-2d-1000", "bed-2d-n4"}
     for case in cases.values():
         assert case["collisions_per_second"] > 0
         assert case["events_per_second"] >= case["collisions_per_second"]
         assert case["bytes_per_particle"] > 0
-        assert case["simulated_seconds_per_wall_second"] > 0
-    assert cases["elastic-periodic"]["particles"] == 10_000
-    assert cases["paper-bed"]["particles"] == 400
+        assert case["simulated_seconds_per_cpu_second"] > 0
+    assert cases["gas-2d-1000"]["particles"] == 1_000
+    assert cases["bed-2d-n4"]["particles"] == 400
 
 
 def test_ctrl_c_stops_the_run_and_writes_partial_results(tmp_path: Path) -> None:

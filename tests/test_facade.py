@@ -359,31 +359,29 @@ def test_cli_version() -> None:
     assert res.exit_code == 0 and vb.__version__ in res.output
 
 
-def test_cli_bench_json() -> None:
-    res = runner.invoke(app, ["bench", "--json", "--quick"])
-    assert res.exit_code == 0, res.output
-    cases = json.loads(res.stdout)
-    assert [c["name"] for c in cases] == ["elastic-periodic", "paper-bed"]
-    for c in cases:
-        for key in ("particles", "collisions_per_second", "events_per_second",
-                    "bytes_per_particle", "simulated_seconds_per_wall_second"):
-            assert key in c
-    assert cases[0]["particles"] == 10_000
-
-
 def test_bench_configs_are_what_they_claim() -> None:
     from vibrobox.bench import CASES
 
-    elastic = CASES["elastic-periodic"].build(False)
-    assert elastic.boundary.z == "periodic" and elastic.system.gravity == 0.0
-    assert elastic.resolved.particles == 10_000
-    assert elastic.system.width == pytest.approx(elastic.resolved.height)
-    assert elastic.resolved.area_fraction == pytest.approx(0.5)
-    assert elastic.resolved.pair_law == {"law": "constant", "restitution": 1.0}
-    assert elastic.collisions.contact_time == 0.0
-    bed = CASES["paper-bed"].build(False)
-    assert bed.resolved.layers == 4.0 and bed.piston.frequency == 20.0
-    assert bed.resolved.pair_law["law"] == "mcnamara-falcon" and bed.system.gravity == 9.8
+    for n in (1_000, 10_000, 100_000):
+        gas = CASES[f"gas-2d-{n}"].build(False)
+        assert gas.boundary.z == "periodic" and gas.system.gravity == 0.0
+        assert gas.resolved.particles == n
+        assert gas.system.width == pytest.approx(gas.resolved.height)
+        assert gas.resolved.area_fraction == pytest.approx(0.5)
+        assert gas.resolved.pair_law == {"law": "constant", "restitution": 1.0}
+        assert gas.collisions.contact_time == 0.0
+    gas3 = CASES["gas-3d-10976"].build(False)
+    assert gas3.system.dimensions == 3 and gas3.resolved.particles == 10_976
+    assert gas3.resolved.volume_fraction == pytest.approx(0.45)
+    assert gas3.system.width == pytest.approx(gas3.resolved.height)
+    assert gas3.system.depth == pytest.approx(gas3.system.width)
+    for n in (1, 2, 4, 8):
+        bed = CASES[f"bed-2d-n{n}"].build(False)
+        assert bed.resolved.layers == n and bed.piston.frequency == 20.0
+        assert bed.resolved.pair_law["law"] == "mcnamara-falcon" and bed.system.gravity == 9.8
+    bed3 = CASES["bed-3d-n2"].build(False)
+    assert bed3.system.dimensions == 3 and bed3.resolved.layers == 2.0
+    assert bed3.resolved.pair_law["law"] == "mcnamara-falcon"
 
 
 def test_a_box_without_walls_writes_its_wall_values_as_null(tmp_path: Path) -> None:

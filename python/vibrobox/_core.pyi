@@ -172,6 +172,10 @@ class Engine:
     def memory_bytes(self) -> int:
         """Bytes of memory held by the engine."""
 
+    def heap_bytes(self) -> dict[str, int]:
+        """Heap memory held by the engine, by part: ``particles``, ``stamps``, ``slots``,
+        ``grid``, ``calendar``, ``measurement``, ``frames`` [bytes]."""
+
     def save_checkpoint(self) -> bytes:
         """The engine's persistent state as checkpoint bytes (versioned, with a SHA-256)."""
 

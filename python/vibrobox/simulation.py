@@ -141,6 +141,12 @@ class Simulation:
         with _engine_errors(self._core):
             return int(self._engine.memory_bytes())
 
+    def heap_bytes(self) -> dict[str, int]:
+        """Memory held by the engine, by part (``particles``, ``stamps``, ``slots``, ``grid``,
+        ``calendar``, ``measurement``, ``frames``) [bytes]."""
+        with _engine_errors(self._core):
+            return {k: int(v) for k, v in self._engine.heap_bytes().items()}
+
     def snapshot(self) -> dict[str, Any]:
         """The current state: ``x``, ``z``, ``vx``, ``vz``, ``omega`` (numpy float64 arrays of
         length N, SI units, z measured from the piston's highest position) and ``time``,

@@ -30,7 +30,7 @@ pub mod vector;
 
 pub use calendar::{Calendar, ReferenceHeap, TournamentTree};
 pub use config::{BoundaryZ, EngineConfig, Limit, Neighbours, LIMITS, MAX_AREA_FRACTION};
-pub use engine::{Counters, Disk, Engine, EventKind};
+pub use engine::{Counters, Disk, Engine, EventKind, HeapBytes};
 pub use error::{Error, Result};
 pub use observe::{Frame, Profiles, TimeSeries};
 pub use restitution::Restitution;

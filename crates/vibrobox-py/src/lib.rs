@@ -234,6 +234,16 @@ impl Engine {
         self.inner.memory_bytes()
     }
 
+    /// Heap memory held by the engine, by part (particles, stamps, slots, grid, calendar,
+    /// measurement, frames) [bytes].
+    fn heap_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (name, bytes) in self.inner.heap_bytes().parts() {
+            d.set_item(name, bytes)?;
+        }
+        Ok(d)
+    }
+
     /// The whole engine state as checkpoint bytes (versioned; see `load_checkpoint`).
     fn save_checkpoint<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let Engine { inner, poisoned } = self;

@@ -1,7 +1,7 @@
 //! The event loop, split by phase: [`state`](self) (the stored per-disk state and its
 //! primitives), `handlers` (one per event kind), `prediction` (what each disk meets next),
-//! `outputs` (frames, summary) and `checks` (the invariants). This file holds the engine's
-//! fields, its construction and the loop itself.
+//! `outputs` (frames, summary), `memory` (what the allocations hold) and `checks` (the
+//! invariants). This file holds the engine's fields, its construction and the loop itself.
 //!
 //! How it works (one `step`):
 //! 1. Ask the calendar for the earliest leaf. Leaf i < N is disk i's own earliest predicted
@@ -36,11 +36,13 @@
 
 mod checks;
 mod handlers;
+mod memory;
 mod outputs;
 mod prediction;
 mod state;
 mod wall;
 
+pub use memory::HeapBytes;
 use state::start_gap;
 pub(crate) use state::Bottom;
 pub use state::{Disk, Slot, WallEvent};

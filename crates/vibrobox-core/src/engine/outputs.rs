@@ -1,7 +1,7 @@
 //! What the engine reports: frames, time series, profiles, the summary and its counts.
 
 use super::state::wrap;
-use super::{Disk, Engine, Slot};
+use super::Engine;
 use crate::calendar::Calendar;
 use crate::config::BoundaryZ;
 use crate::observe::{Frame, Profiles, TimeSeries, Window};
@@ -121,18 +121,5 @@ impl<C: Calendar> Engine<C> {
             "virial_pressure" => (n * temperature + 0.5 * s.virial / tau) / (self.period_z? * width),
             _ => panic!("no mean named {name}"),
         })
-    }
-
-    /// Bytes of memory held by the engine.
-    pub fn memory_bytes(&self) -> usize {
-        use std::mem::size_of;
-        self.disks.capacity() * size_of::<Disk>()
-            + self.stamp.capacity() * 8
-            + self.last_collision.capacity() * 8
-            + self.slots.capacity() * size_of::<Slot>()
-            + self.grid.memory_bytes()
-            + self.calendar.memory_bytes()
-            + self.measure.memory_bytes()
-            + self.frames.iter().map(|f| f.x.capacity() * 40).sum::<usize>()
     }
 }

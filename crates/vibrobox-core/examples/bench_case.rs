@@ -1,0 +1,43 @@
+//! One benchmark case, straight on the engine: the engine config (JSON, as
+//! `vibrobox.Config.engine_json()` writes it) is warmed up for `warmup` simulated seconds (not
+//! timed), then run for `collisions` collisions (timed). Prints one JSON line of counts and
+//! CPU time, so that two builds of the engine can be compared on the same configs, run by run.
+//!
+//!     cargo run --release --example bench_case -- CONFIG.json WARMUP_SECONDS COLLISIONS
+use std::time::Instant;
+use vibrobox_core::{Engine, EngineConfig};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let [_, path, warmup, budget] = &args[..] else {
+        eprintln!("usage: bench_case CONFIG.json WARMUP_SECONDS COLLISIONS");
+        std::process::exit(2);
+    };
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let cfg = EngineConfig::from_json(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let warmup: f64 = warmup.parse().expect("WARMUP_SECONDS is a number");
+    let budget: u64 = budget.parse().expect("COLLISIONS is a whole number");
+    let mut e = Engine::new(cfg).expect("a valid config");
+    while !e.advance(warmup, 1_000_000).expect("no stall while warming up") {}
+    let (c0, t0) = (e.counters(), e.time());
+    let w = Instant::now();
+    let end = e.end_time();
+    while e.counters().collisions() - c0.collisions() < budget {
+        if e.advance(end, 10_000).expect("no stall") {
+            break;
+        }
+    }
+    let wall = w.elapsed().as_secs_f64();
+    let c = e.counters();
+    println!(
+        "{{\"collisions\": {}, \"events\": {}, \"cell_crossings\": {}, \"stale_events\": {}, \"wall_seconds\": {wall}, \
+         \"simulated_seconds\": {}, \"memory_bytes\": {}, \"particles\": {}}}",
+        c.collisions() - c0.collisions(),
+        c.events - c0.events,
+        c.cell_crossings - c0.cell_crossings,
+        c.stale_events - c0.stale_events,
+        e.time() - t0,
+        e.memory_bytes(),
+        e.config().particles
+    );
+}

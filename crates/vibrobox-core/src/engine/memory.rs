@@ -1,0 +1,72 @@
+//! What the engine's allocations hold, part by part: the per-particle state, the cell grid, the
+//! calendar, the measurement and the snapshots. `vibrobox bench` divides the per-particle parts
+//! by N (bytes per particle); the measurement and the snapshots grow with the run instead.
+
+use super::{Disk, Engine, Slot};
+use crate::calendar::Calendar;
+use std::mem::size_of;
+
+/// Bytes of heap memory the engine holds, by part (capacities, not lengths: what is allocated).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct HeapBytes {
+    /// Stored particle states (position, velocity, local time, spin).
+    pub particles: usize,
+    /// Collision stamps and the times of the last collisions (the TC model's clocks).
+    pub stamps: usize,
+    /// Predicted events (pair, wall and cell candidates) per particle.
+    pub slots: usize,
+    /// The cell grid: cell heads and tables, the linked lists and the periodic wraps.
+    pub grid: usize,
+    /// The event calendar.
+    pub calendar: usize,
+    /// Block sums, profiles and the time series (grows with the number of samples).
+    pub measurement: usize,
+    /// Recorded snapshots.
+    pub frames: usize,
+}
+
+impl HeapBytes {
+    /// The parts that scale with the number of particles (what bytes per particle measures).
+    pub fn per_particle_parts(&self) -> usize {
+        self.particles + self.stamps + self.slots + self.grid + self.calendar
+    }
+
+    /// Everything.
+    pub fn total(&self) -> usize {
+        self.per_particle_parts() + self.measurement + self.frames
+    }
+
+    /// The parts by name, in a fixed order (for the binding and reports).
+    pub fn parts(&self) -> [(&'static str, usize); 7] {
+        [
+            ("particles", self.particles),
+            ("stamps", self.stamps),
+            ("slots", self.slots),
+            ("grid", self.grid),
+            ("calendar", self.calendar),
+            ("measurement", self.measurement),
+            ("frames", self.frames),
+        ]
+    }
+}
+
+impl<C: Calendar> Engine<C> {
+    /// Heap memory held by the engine, by part.
+    pub fn heap_bytes(&self) -> HeapBytes {
+        HeapBytes {
+            particles: self.disks.capacity() * size_of::<Disk>(),
+            stamps: self.stamp.capacity() * size_of::<u64>() + self.last_collision.capacity() * size_of::<f64>(),
+            slots: self.slots.capacity() * size_of::<Slot>(),
+            grid: self.grid.memory_bytes(),
+            calendar: self.calendar.memory_bytes(),
+            measurement: self.measure.memory_bytes(),
+            // Five columns of f64 per particle (x, z, vx, vz, omega).
+            frames: self.frames.iter().map(|f| f.x.capacity() * 5 * size_of::<f64>()).sum(),
+        }
+    }
+
+    /// Bytes of memory held by the engine, all parts together.
+    pub fn memory_bytes(&self) -> usize {
+        self.heap_bytes().total()
+    }
+}
