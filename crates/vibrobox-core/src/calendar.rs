@@ -7,8 +7,8 @@
 //! - `TournamentTree` is a winner tree: leaf times in blocks of 16, and a complete binary tree
 //!   over the blocks in which every node keeps (time, leaf) of the earlier of its children.
 //!   Changing a leaf rescans its block and walks up, stopping as soon as a node is unchanged:
-//!   O(log N) worst case, with the tree small enough to live in L1/L2. Memory: about 10 bytes
-//!   per leaf.
+//!   O(log N) worst case, with the tree small enough to live in L1/L2. Memory: 8 bytes per
+//!   leaf for its time (padded to whole blocks) and 2 to 4 for the tree over the blocks.
 //! - Ties in time go to the lower leaf index, so the event order is fully deterministic.
 //! - Stale events are not removed here: a particle's leaf is simply overwritten when it is
 //!   re-predicted, and a pair event whose partner changed since is recognised by the partner's
@@ -66,6 +66,8 @@ const BLOCK: usize = 16;
 pub struct TournamentTree {
     /// Number of blocks rounded up to a power of two.
     width: usize,
+    /// Number of blocks that hold leaves; the tree's slots past them hold +∞ and no times.
+    blocks: usize,
     /// Time held by each leaf (padded to whole blocks with +∞).
     times: Vec<f64>,
     /// nodes[1] is the root; block b sits at nodes[width + b].
@@ -77,7 +79,7 @@ impl TournamentTree {
     pub fn new(leaves: usize) -> Self {
         let blocks = leaves.div_ceil(BLOCK).max(2);
         let width = blocks.next_power_of_two();
-        let mut t = TournamentTree { width, times: vec![f64::INFINITY; width * BLOCK], nodes: vec![0u128; 2 * width] };
+        let mut t = TournamentTree { width, blocks, times: vec![f64::INFINITY; blocks * BLOCK], nodes: vec![0u128; 2 * width] };
         for b in 0..width {
             t.nodes[width + b] = t.block_winner(b);
         }
@@ -91,6 +93,10 @@ impl TournamentTree {
     #[inline]
     fn block_winner(&self, b: usize) -> u128 {
         let base = b * BLOCK;
+        if b >= self.blocks {
+            // A slot of the tree past the last block: +∞ (its leaf index is never a real one).
+            return key(f64::INFINITY, base);
+        }
         let block = &self.times[base..base + BLOCK];
         // Four independent running minima (no long dependency chain), then the first leaf that
         // holds the minimum: a tie goes to the lower leaf.
