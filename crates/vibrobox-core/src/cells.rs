@@ -45,10 +45,10 @@ pub struct CellGrid {
     inv_d: f64,
     inv_h: f64,
     head: Vec<u32>,
-    /// Column and row of each cell (a table lookup instead of a division on the hot path).
-    cell_ix: Vec<u32>,
-    cell_iy: Vec<u32>,
-    cell_iz: Vec<u32>,
+    /// Division by nx and by ny as a multiply and a shift: a cell's column, depth and row
+    /// without a division on the hot path, and without a table of 12 bytes per cell.
+    div_nx: FastDiv,
+    div_ny: FastDiv,
     next: Vec<u32>,
     prev: Vec<u32>,
     cell_of: Vec<u32>,
@@ -105,9 +105,8 @@ impl CellGrid {
             inv_d: ny as f64 / depth,
             inv_h: nz as f64 / span_z,
             head: vec![NONE; cells],
-            cell_ix: (0..cells).map(|c| (c % nx) as u32).collect(),
-            cell_iy: (0..cells).map(|c| ((c / nx) % ny) as u32).collect(),
-            cell_iz: (0..cells).map(|c| (c / (nx * ny)) as u32).collect(),
+            div_nx: FastDiv::new(nx as u32),
+            div_ny: FastDiv::new(ny as u32),
             next: vec![NONE; particles],
             prev: vec![NONE; particles],
             cell_of: vec![NONE; particles],
@@ -122,6 +121,14 @@ impl CellGrid {
     #[inline]
     pub fn cells(&self) -> usize {
         self.nx * self.ny * self.nz
+    }
+
+    /// Column, depth and row (ix, iy, iz) of cell `c`.
+    #[inline(always)]
+    pub fn coords(&self, c: usize) -> [usize; 3] {
+        let (rest, ix) = self.div_nx.divmod(c as u32);
+        let (iz, iy) = self.div_ny.divmod(rest);
+        [ix as usize, iy as usize, iz as usize]
     }
 
     /// The cell containing a point of a 2D grid (x wrapped into the box, z clamped to the grid).
@@ -213,7 +220,7 @@ impl CellGrid {
     #[inline]
     pub fn faces3(&self, i: usize) -> Faces {
         let c = self.cell_of[i] as usize;
-        let (ix, iz) = (self.cell_ix[c] as usize, self.cell_iz[c] as usize);
+        let [ix, iy, iz] = self.coords(c);
         let x0 = ix as f64 * self.cell_w + self.image_x[i] as f64 * self.width;
         let z0 = self.z_min + iz as f64 * self.cell_h + self.image_z[i] as f64 * self.span_z;
         let (mut zlo, mut zhi) = (z0, z0 + self.cell_h);
@@ -227,7 +234,6 @@ impl CellGrid {
         }
         let xhi = if ix == self.nx - 1 { (self.image_x[i] as f64 + 1.0) * self.width } else { x0 + self.cell_w };
         let (ylo, yhi) = if self.three_d {
-            let iy = self.cell_iy[c] as usize;
             let y0 = iy as f64 * self.cell_d + self.image_y[i] as f64 * self.depth;
             let yhi = if iy == self.ny - 1 { (self.image_y[i] as f64 + 1.0) * self.depth } else { y0 + self.cell_d };
             (y0, yhi)
@@ -240,7 +246,8 @@ impl CellGrid {
     /// Moves disk `i` one cell along x (`dir` = ±1), z (±2) or y (±3), wrapping where periodic.
     pub fn cross(&mut self, i: usize, dir: i8) {
         let c = self.cell_of[i] as usize;
-        let (mut ix, mut iy, mut iz) = (self.cell_ix[c] as isize, self.cell_iy[c] as isize, self.cell_iz[c] as isize);
+        let [ix, iy, iz] = self.coords(c);
+        let (mut ix, mut iy, mut iz) = (ix as isize, iy as isize, iz as isize);
         match dir {
             3 | -3 => {
                 iy += (dir / 3) as isize;
@@ -310,7 +317,7 @@ impl CellGrid {
     /// Ordered by row, then depth, then column.
     #[inline]
     pub fn near_cells(&self, c: usize) -> ([u32; 27], usize) {
-        let (ix, iy, iz) = (self.cell_ix[c] as isize, self.cell_iy[c] as isize, self.cell_iz[c] as isize);
+        let [ix, iy, iz] = self.coords(c).map(|k| k as isize);
         let (cols, ncols) = Self::offsets(ix, self.nx);
         let (deps, ndeps) = Self::offsets(iy, self.ny);
         let (rows, nrows) = if self.periodic_z {
@@ -356,7 +363,7 @@ impl CellGrid {
     /// column or row of 3 in 2D, a layer of 3 × 3 in 3D).
     #[inline]
     pub fn new_near_cells(&self, c: usize, dir: i8) -> ([u32; 9], usize) {
-        let (ix, iy, iz) = (self.cell_ix[c] as isize, self.cell_iy[c] as isize, self.cell_iz[c] as isize);
+        let [ix, iy, iz] = self.coords(c).map(|k| k as isize);
         // The depths of the block: just iy in 2D.
         let (deps, ndeps) = if self.three_d { Self::offsets(iy, self.ny) } else { ([0, 0, 0], 1) };
         let mut out = [0u32; 9];
@@ -402,9 +409,6 @@ impl CellGrid {
     /// Bytes of memory held.
     pub fn memory_bytes(&self) -> usize {
         4 * (self.head.capacity()
-            + self.cell_ix.capacity()
-            + self.cell_iy.capacity()
-            + self.cell_iz.capacity()
             + self.next.capacity()
             + self.prev.capacity()
             + self.cell_of.capacity()
@@ -504,6 +508,30 @@ impl CellGrid {
     }
 }
 
+/// Division of u32 numerators by a fixed divisor d as one 64 × 64 → 128-bit multiply and a
+/// shift: q = ⌊M n / 2⁶⁴⌋ with M = ⌈2⁶⁴ / d⌉ is exact for every n and d < 2³² (Lemire, Kaser &
+/// Kurz, "Faster remainder by direct computation", Softw. Pract. Exp. 49 (2019)).
+#[derive(Clone, Copy, Debug)]
+struct FastDiv {
+    d: u32,
+    m: u64,
+}
+
+impl FastDiv {
+    fn new(d: u32) -> Self {
+        assert!(d > 0, "a grid has at least one cell along each axis");
+        // d = 1 would need M = 2⁶⁴; the quotient is then n itself.
+        FastDiv { d, m: if d == 1 { 0 } else { u64::MAX / d as u64 + 1 } }
+    }
+
+    /// (n / d, n % d).
+    #[inline(always)]
+    fn divmod(self, n: u32) -> (u32, u32) {
+        let q = if self.d == 1 { n } else { ((self.m as u128 * n as u128) >> 64) as u32 };
+        (q, n - q * self.d)
+    }
+}
+
 /// i mod n for i ∈ [−1, n], by comparison.
 #[inline(always)]
 fn wrap_one(i: isize, n: usize) -> usize {
@@ -545,6 +573,21 @@ mod tests {
         let mut m: Vec<usize> = g.members(c).collect();
         m.sort();
         m
+    }
+
+    #[test]
+    fn fast_division_is_exact() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let divisors = [1u32, 2, 3, 7, 10, 100, 641, 1 << 16, 65_537, 1_000_003, u32::MAX - 1, u32::MAX];
+        let drawn: Vec<u32> = (0..200).map(|_| rng.random_range(1..=u32::MAX)).collect();
+        for d in divisors.into_iter().chain(drawn) {
+            let f = FastDiv::new(d);
+            let edges = [0u32, 1, d - 1, d, d.wrapping_add(1), u32::MAX - 1, u32::MAX];
+            let numerators: Vec<u32> = (0..2000).map(|_| rng.random::<u32>()).collect();
+            for n in edges.into_iter().chain(numerators) {
+                assert_eq!(f.divmod(n), (n / d, n % d), "{n} / {d}");
+            }
+        }
     }
 
     #[test]
@@ -679,7 +722,7 @@ mod tests {
                 for dir in [1i8, -1, 2, -2, 3, -3] {
                     let i = (0..n).find(|&i| {
                         let c = g.cell_of(i);
-                        let (ix, iy, iz) = (g.cell_ix[c] as usize, g.cell_iy[c] as usize, g.cell_iz[c] as usize);
+                        let [ix, iy, iz] = g.coords(c);
                         (1..g.nx - 1).contains(&ix) && (1..g.ny - 1).contains(&iy) && (2..g.nz - 2).contains(&iz)
                     });
                     let Some(i) = i else { continue };
