@@ -1,7 +1,9 @@
 //! One benchmark case, straight on the engine: the engine config (JSON, as
 //! `vibrobox.Config.engine_json()` writes it) is warmed up for `warmup` simulated seconds (not
-//! timed), then run for `collisions` collisions (timed). Prints one JSON line of counts and
-//! CPU time, so that two builds of the engine can be compared on the same configs, run by run.
+//! timed), then run for `collisions` collisions (timed). Prints one JSON line of counts, wall
+//! time and CPU time (from /proc/self/schedstat where there is one: on a shared machine the
+//! time the engine spent on a core), so that two builds of the engine can be compared on the
+//! same configs, run by run.
 //!
 //!     cargo run --release --example bench_case -- CONFIG.json WARMUP_SECONDS COLLISIONS
 use std::time::Instant;
@@ -20,7 +22,7 @@ fn main() {
     let mut e = Engine::new(cfg).expect("a valid config");
     while !e.advance(warmup, 1_000_000).expect("no stall while warming up") {}
     let (c0, t0) = (e.counters(), e.time());
-    let w = Instant::now();
+    let (w, cpu0) = (Instant::now(), cpu_seconds());
     let end = e.end_time();
     while e.counters().collisions() - c0.collisions() < budget {
         if e.advance(end, 10_000).expect("no stall") {
@@ -28,9 +30,10 @@ fn main() {
         }
     }
     let wall = w.elapsed().as_secs_f64();
+    let cpu = cpu_seconds().zip(cpu0).map_or(wall, |(b, a)| b - a);
     let c = e.counters();
     println!(
-        "{{\"collisions\": {}, \"events\": {}, \"cell_crossings\": {}, \"stale_events\": {}, \"wall_seconds\": {wall}, \
+        "{{\"collisions\": {}, \"events\": {}, \"cell_crossings\": {}, \"stale_events\": {}, \"wall_seconds\": {wall}, \"cpu_seconds\": {cpu}, \
          \"simulated_seconds\": {}, \"memory_bytes\": {}, \"particles\": {}}}",
         c.collisions() - c0.collisions(),
         c.events - c0.events,
@@ -40,4 +43,10 @@ fn main() {
         e.memory_bytes(),
         e.config().particles
     );
+}
+
+/// CPU time of this process so far [s]: the first field of /proc/self/schedstat (ns on a core).
+fn cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/schedstat").ok()?;
+    Some(s.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
 }
