@@ -6,7 +6,9 @@
 //!   "which leaf has the smallest time?" and accepts new times for leaves.
 //! - `TournamentTree` is a winner tree: leaf times in blocks of 16, and a complete binary tree
 //!   over the blocks in which every node keeps (time, leaf) of the earlier of its children.
-//!   Changing a leaf rescans its block and walks up, stopping as soon as a node is unchanged:
+//!   Changing a leaf rescans its block only if that leaf was the block's winner and moved
+//!   later (otherwise the new winner follows from the old one), and walks up, stopping as
+//!   soon as a node is unchanged:
 //!   O(log N) worst case, with the tree small enough to live in L1/L2. Memory: 8 bytes per
 //!   leaf for its time (padded to whole blocks) and 2 to 4 for the tree over the blocks.
 //! - Ties in time go to the lower leaf index, so the event order is fully deterministic.
@@ -135,8 +137,19 @@ impl Calendar for TournamentTree {
         self.times[leaf] = time;
         let b = leaf / BLOCK;
         let mut p = self.width + b;
-        let w = self.block_winner(b);
-        if self.nodes[p] == w {
+        let old = self.nodes[p];
+        let k = key(time, leaf);
+        // The block's new winner without a rescan where it follows from the old one: a leaf
+        // that now beats the winner is the winner; a leaf that was not the winner and does not
+        // beat it changes nothing. Only the winner moving later needs the rescan.
+        let w = if k <= old {
+            k
+        } else if unkey(old).1 != leaf {
+            return;
+        } else {
+            self.block_winner(b)
+        };
+        if old == w {
             return;
         }
         self.nodes[p] = w;
