@@ -274,6 +274,149 @@ pub fn first_difference(cfg: &EngineConfig, trace: &Trace) -> Result<Option<Stri
     Ok(None)
 }
 
+/// The mask bits of events that are bookkeeping, not physics: cell crossings, stale pair
+/// events, piston searches. Which of them happen, and when, depends on the neighbour structure
+/// (the cell grid) and the prediction budget, not on the dynamics.
+pub const BOOKKEEPING: u8 = (1 << 4) | (1 << 5) | (1 << 6);
+
+/// The summary's counts of bookkeeping events (and of all events), which a different cell grid
+/// changes by design.
+pub const BOOKKEEPING_COUNTS: [&str; 4] = ["events", "cell_crossings", "stale_events", "piston_searches"];
+
+/// Whether an event of this kind mask is physical: a collision (pair, piston, lid), a sample,
+/// or a snapshot (mask 0).
+pub fn is_physical(mask: u8) -> bool {
+    mask == 0 || mask & !BOOKKEEPING != 0
+}
+
+/// Replays the physical events of `trace` against the engine this is compiled against; the
+/// first difference, or None.
+///
+/// Compared, bit for bit: the sequence of physical events (collisions, samples, snapshots;
+/// kind mask and clock fingerprint of each); at every recorded checkpoint, the stored state of
+/// every disk (which only collisions change), and where the checkpoint's event was physical,
+/// its clock and `frame()` too; at the end the clock, the disks, the frame and every summary
+/// value except the counts of bookkeeping events. Not compared: the bookkeeping events (cell
+/// crossings, stale pairs, piston searches), which a different neighbour structure changes
+/// without changing any trajectory.
+pub fn first_physical_difference(cfg: &EngineConfig, trace: &Trace) -> Result<Option<String>, String> {
+    // The recorded physical events, with their index in the full trace.
+    let physical: Vec<(usize, u8, u16)> =
+        trace.events.iter().enumerate().filter(|(_, (m, _))| is_physical(*m)).map(|(k, &(m, fp))| (k, m, fp)).collect();
+    // Each recorded checkpoint: how many physical events came before it, and whether the event
+    // just before it was physical (then its clock and frame are those right after that event).
+    let (last, inner) = trace.checkpoints.split_last().ok_or("a trace without checkpoints")?;
+    let marks: Vec<(usize, bool, &Checkpoint)> = inner
+        .iter()
+        .map(|c| {
+            let upto = &trace.events[..c.events as usize];
+            let before = upto.iter().filter(|(m, _)| is_physical(*m)).count();
+            (before, upto.last().map_or(true, |(m, _)| is_physical(*m)), c)
+        })
+        .collect();
+    let compare = |today: &Checkpoint, recorded: &Checkpoint, full: bool, p: usize| -> Option<String> {
+        let mut what = Vec::new();
+        if full && recorded.time != today.time {
+            what.push(format!("clock {:e} today, {:e} in the trace", f64::from_bits(today.time), f64::from_bits(recorded.time)));
+        }
+        if recorded.disks != today.disks {
+            what.push("the disks' stored states differ".into());
+        }
+        if full && recorded.frame != today.frame {
+            what.push("frame() differs".into());
+        }
+        (!what.is_empty()).then(|| {
+            format!(
+                "every physical event agrees up to physical event {p}, but the recorded checkpoint at event {} differs: {}",
+                recorded.events,
+                what.join(", ")
+            )
+        })
+    };
+    let mut e = Engine::new(cfg.clone()).map_err(|err| format!("engine: {err}"))?;
+    let end = e.end_time();
+    let (mut p, mut next_mark) = (0usize, 0usize);
+    let check_marks = |e: &Engine, p: usize, next_mark: &mut usize| -> Option<String> {
+        while let Some(&(before, full, c)) = marks.get(*next_mark) {
+            if before != p {
+                break;
+            }
+            *next_mark += 1;
+            if let Some(d) = compare(&checkpoint(e), c, full, p) {
+                return Some(d);
+            }
+        }
+        None
+    };
+    if let Some(d) = check_marks(&e, 0, &mut next_mark) {
+        return Ok(Some(d));
+    }
+    let mut k = 0usize;
+    loop {
+        let before = e.counters();
+        e.advance(end, 1).map_err(|err| format!("event {k}: {err}"))?;
+        let after = e.counters();
+        if after.events == before.events {
+            break;
+        }
+        let mut mask = 0u8;
+        for (b, (x, y)) in counter_values(&before).iter().zip(counter_values(&after)).enumerate() {
+            match y - x {
+                0 => {}
+                1 => mask |= 1 << b,
+                m => return Err(format!("event {k}: counter {} moved by {m}", KINDS[b])),
+            }
+        }
+        k += 1;
+        if !is_physical(mask) {
+            continue;
+        }
+        let t = e.time();
+        let Some(&(index, m, fp)) = physical.get(p) else {
+            return Ok(Some(format!(
+                "physical event {p} (t = {t:e}, {}) happens today; the trace has only {} physical events",
+                kind_name(mask),
+                physical.len()
+            )));
+        };
+        if m != mask || fp != fingerprint(t) {
+            let what = if m != mask {
+                format!("kind {} today, {} in the trace", kind_name(mask), kind_name(m))
+            } else {
+                format!("same kind ({}), other clock bits", kind_name(mask))
+            };
+            return Ok(Some(format!(
+                "first differing physical event: number {p}, index {index} of the trace, at t = {t:e} ({:#018x}): {what}",
+                t.to_bits()
+            )));
+        }
+        p += 1;
+        if let Some(d) = check_marks(&e, p, &mut next_mark) {
+            return Ok(Some(d));
+        }
+    }
+    if p != physical.len() {
+        return Ok(Some(format!("the run ends after {p} physical events today, after {} in the trace", physical.len())));
+    }
+    if let Some(d) = compare(&checkpoint(&e), last, true, p) {
+        return Ok(Some(format!("at the end: {d}")));
+    }
+    let today = e.summary();
+    for (key, bits) in &trace.summary {
+        if BOOKKEEPING_COUNTS.contains(&key.as_str()) {
+            continue;
+        }
+        match today.get(key) {
+            None => return Ok(Some(format!("summary key {key} is gone"))),
+            Some(v) if v.to_bits() == *bits || (v.is_nan() && f64::from_bits(*bits).is_nan()) => {}
+            Some(v) => {
+                return Ok(Some(format!("summary {key}: {v:e} today, {:e} in the trace", f64::from_bits(*bits))));
+            }
+        }
+    }
+    Ok(None)
+}
+
 impl Trace {
     /// The file's bytes.
     pub fn encode(&self) -> Vec<u8> {
