@@ -4,7 +4,9 @@
 //! - The box is cut into nx × ny × nz cells (ny = 1 in 2D, where y does not exist) whose sides
 //!   are at least one diameter (times 1 + 1e-6, so rounding at a cell face cannot hide a contact
 //!   two cells away), larger when the box is so big for its particles that one-diameter cells
-//!   would be mostly empty (at most 8 cells per particle). A particle can only touch particles
+//!   would be mostly empty (at most 8 cells per particle), and along any axis as large as the
+//!   caller asks (`with_sides`: the engine makes a dilute box's cells taller, so that disks in
+//!   long vertical flights cross fewer of them). A particle can only touch particles
 //!   in its own cell and the 8 (2D) or 26 (3D) around it. Cell c = (iz ny + iy) nx + ix, so a
 //!   2D grid numbers its cells exactly as before the third axis existed.
 //! - Each cell keeps a doubly linked list of its disks (insert, remove: O(1), no allocation).
@@ -54,7 +56,8 @@ pub struct CellGrid {
     cell_of: Vec<u32>,
     /// Per disk: number of periodic wraps in x since its coordinates were last re-based.
     pub image_x: Vec<i32>,
-    /// Per disk: number of periodic wraps in z since its coordinates were last re-based.
+    /// Per disk: number of periodic wraps in z since its coordinates were last re-based (empty
+    /// when z is not periodic: nothing wraps there).
     pub image_z: Vec<i32>,
     /// Per disk: number of periodic wraps in y (empty in 2D).
     pub image_y: Vec<i32>,
@@ -76,16 +79,31 @@ impl CellGrid {
     /// A grid over [0, width) × [0, depth) × [z_min, z_min + span_z) with cells of side ≥
     /// `min_side`, for `particles` particles (none inserted yet); `depth` is `None` in 2D.
     pub fn new(width: f64, depth: Option<f64>, z_min: f64, span_z: f64, min_side: f64, periodic_z: bool, particles: usize) -> Self {
-        let side = min_side * (1.0 + 1e-6);
+        Self::with_sides(width, depth, z_min, span_z, [min_side; 3], periodic_z, particles)
+    }
+
+    /// A grid like [`CellGrid::new`] whose cells are at least `min_sides` = (x, y, z) across
+    /// (each no less than a diameter: cells taller than wide, say, for a bed whose particles
+    /// fly mostly up and down).
+    pub fn with_sides(
+        width: f64,
+        depth: Option<f64>,
+        z_min: f64,
+        span_z: f64,
+        min_sides: [f64; 3],
+        periodic_z: bool,
+        particles: usize,
+    ) -> Self {
+        let [side_x, side_y, side_z] = min_sides.map(|s| s * (1.0 + 1e-6));
         // A tall or wide box with few disks would need a huge grid of empty cells: cells larger
         // than a diameter (and not square) are still correct, so cap the count at a few per disk.
         let max_cells = (8 * particles).max(1 << 16);
-        let nx = ((width / side).floor().min(max_cells as f64) as usize).max(1);
+        let nx = ((width / side_x).floor().min(max_cells as f64) as usize).max(1);
         let ny = match depth {
-            Some(dy) => ((dy / side).floor().min((max_cells / nx) as f64) as usize).max(1),
+            Some(dy) => ((dy / side_y).floor().min((max_cells / nx) as f64) as usize).max(1),
             None => 1,
         };
-        let nz = ((span_z / side).floor().min((max_cells / (nx * ny)) as f64) as usize).max(1);
+        let nz = ((span_z / side_z).floor().min((max_cells / (nx * ny)) as f64) as usize).max(1);
         let three_d = depth.is_some();
         let depth = depth.unwrap_or(1.0);
         let cells = nx * ny * nz;
@@ -111,7 +129,7 @@ impl CellGrid {
             prev: vec![NONE; particles],
             cell_of: vec![NONE; particles],
             image_x: vec![0; particles],
-            image_z: vec![0; particles],
+            image_z: if periodic_z { vec![0; particles] } else { Vec::new() },
             image_y: if three_d { vec![0; particles] } else { Vec::new() },
             three_d,
         }
@@ -202,9 +220,9 @@ impl CellGrid {
     #[inline]
     pub fn take_images(&mut self, i: usize) -> [i32; 3] {
         let ky = if self.three_d { std::mem::take(&mut self.image_y[i]) } else { 0 };
-        let k = [self.image_x[i], ky, self.image_z[i]];
+        let kz = if self.periodic_z { std::mem::take(&mut self.image_z[i]) } else { 0 };
+        let k = [self.image_x[i], ky, kz];
         self.image_x[i] = 0;
-        self.image_z[i] = 0;
         k
     }
 
@@ -222,7 +240,8 @@ impl CellGrid {
         let c = self.cell_of[i] as usize;
         let [ix, iy, iz] = self.coords(c);
         let x0 = ix as f64 * self.cell_w + self.image_x[i] as f64 * self.width;
-        let z0 = self.z_min + iz as f64 * self.cell_h + self.image_z[i] as f64 * self.span_z;
+        let kz = if self.periodic_z { self.image_z[i] } else { 0 };
+        let z0 = self.z_min + iz as f64 * self.cell_h + kz as f64 * self.span_z;
         let (mut zlo, mut zhi) = (z0, z0 + self.cell_h);
         if !self.periodic_z {
             if iz == 0 {
@@ -271,12 +290,18 @@ impl CellGrid {
             }
             _ => {
                 iz += (dir / 2) as isize;
+                // A closed grid's outer faces are infinite, so no disk crosses them; should one
+                // be asked to, it stays in the outer row.
                 if iz == self.nz as isize {
-                    iz = 0;
-                    self.image_z[i] += 1;
+                    iz = if self.periodic_z { 0 } else { iz - 1 };
+                    if self.periodic_z {
+                        self.image_z[i] += 1;
+                    }
                 } else if iz < 0 {
-                    iz = self.nz as isize - 1;
-                    self.image_z[i] -= 1;
+                    iz = if self.periodic_z { self.nz as isize - 1 } else { 0 };
+                    if self.periodic_z {
+                        self.image_z[i] -= 1;
+                    }
                 }
             }
         }
@@ -428,6 +453,7 @@ pub struct CellLinks {
     pub prev: Vec<u32>,
     pub cell_of: Vec<u32>,
     pub image_x: Vec<i32>,
+    /// Empty when z is not periodic.
     pub image_z: Vec<i32>,
     /// Empty in 2D.
     pub image_y: Vec<i32>,
@@ -459,7 +485,7 @@ impl CellGrid {
             ("prev", links.prev.len(), n),
             ("cell_of", links.cell_of.len(), n),
             ("image_x", links.image_x.len(), n),
-            ("image_z", links.image_z.len(), n),
+            ("image_z", links.image_z.len(), if self.periodic_z { n } else { 0 }),
             ("image_y", links.image_y.len(), if self.three_d { n } else { 0 }),
         ] {
             if len != want {

@@ -33,8 +33,9 @@ use sha2::{Digest, Sha256};
 /// First bytes of every checkpoint.
 pub const MAGIC: &[u8; 16] = b"vibrobox-ckpt\0\0\0";
 /// Format of the header and payload; bumped whenever either changes (2: checksum, state struct;
-/// 3: the cell grid's wraps along y).
-pub const FORMAT: u32 = 3;
+/// 3: the cell grid's wraps along y; 4: dilute boxes get cells taller than a diameter, so the
+/// same config has another grid, whose lists a format-3 checkpoint does not hold).
+pub const FORMAT: u32 = 4;
 /// The version of vibrobox-core, which must match to read a checkpoint.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Bytes of the SHA-256 digest at the end.

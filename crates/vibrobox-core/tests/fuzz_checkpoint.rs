@@ -221,7 +221,10 @@ fn forged_states_with_valid_checksums_are_refused_by_name() {
                 c.head[c0 as usize] = 1;
                 c.cell_of[1] = c0;
                 c.image_x[1] = c.image_x[0];
-                c.image_z[1] = c.image_z[0];
+                // Wrap counts along z exist only in a box periodic in z.
+                if !c.image_z.is_empty() {
+                    c.image_z[1] = c.image_z[0];
+                }
             }
         });
     }

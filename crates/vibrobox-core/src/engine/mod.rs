@@ -63,6 +63,24 @@ use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
+/// How much taller than wide the cells of a dilute box are: a disk flies about a mean free
+/// path λ ∝ 1/(ρ d) between collisions, crossing about λ / side cells, while each prediction
+/// scans the ~9 ρ × cell area disks of its 3 × 3 block. Measured on the paper's bed (20 Hz,
+/// r(v); `examples/bench_case.rs`, CPU time per collision against square cells): cells 3 d
+/// tall are 1.2× faster at n = 1 (mean ρ d² = 0.048; 4.4 instead of 7.1 events per
+/// collision), 1.5 d tall 1.07× at n = 2 (ρ d² = 0.091), while at n = 4 and 8 (ρ d² ≥ 0.17)
+/// any larger cell is slower (taller by 1.5: 0.96× and 0.88×), as are cells wider than tall
+/// at every n but 1. Hence a height of 0.14 / (ρ d²) diameters, between 1 and 3, with ρ the
+/// mean number density over the whole box.
+const CELL_STRETCH_DENSITY: f64 = 0.14;
+const CELL_STRETCH_MAX: f64 = 3.0;
+
+/// The cells' height in units of their minimum (a diameter) for this box.
+fn cell_stretch_z(cfg: &EngineConfig, span: f64) -> f64 {
+    let density = cfg.particles as f64 * cfg.diameter * cfg.diameter / (cfg.width * span);
+    (CELL_STRETCH_DENSITY / density).clamp(1.0, CELL_STRETCH_MAX)
+}
+
 /// Half-periods the piston predictor searches before handing over to a `PistonSearch` event.
 const PISTON_SEGMENTS_PER_SEARCH: u32 = 8;
 /// Inertia factor of a uniform disk, I = q m (d/2)².
@@ -278,7 +296,7 @@ impl<C: Calendar> Engine<C> {
         // The twin is a grid of one cell: every disk is every disk's candidate, and the only
         // "cell crossings" are through the periodic faces, where the disk is predicted again.
         let cell = if all_pairs { cfg.width.max(span) * 2.0 } else { cfg.diameter };
-        let grid = CellGrid::new(cfg.width, None, z_min, span, cell, periodic, n);
+        let grid = CellGrid::with_sides(cfg.width, None, z_min, span, [cell, cell, cell * cell_stretch_z(&cfg, span)], periodic, n);
         let end = cfg.warmup_seconds + cfg.measure_seconds;
         let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
         let measure = Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cfg.width);
