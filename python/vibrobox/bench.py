@@ -82,8 +82,8 @@ def _gas(n: int, dimensions: int, fraction: float) -> Callable[[bool], Config]:
             side = (n * math.pi * d**3 / 6 / fraction) ** (1 / 3)
             system = {"dimensions": 3, "particles": n, "diameter": d, "width": side,
                       "depth": side, "gravity": 0.0}
-        # At unit speed a disk of the 2D gas collides about 1500 times per simulated second:
-        # the warm-up gives every particle a few collisions, so the timed part starts from a
+        # A disk of the 2D gas at 0.5 m/s collides about 600 times per simulated second: the
+        # warm-up gives every particle a few collisions, so the timed part starts from a
         # fluid, not from the initial lattice; the budget, not the measurement length, ends it.
         return Config.from_dict({
             "seed": 1,
