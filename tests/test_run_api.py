@@ -35,14 +35,14 @@ def _small() -> vb.Config:
 
 def test_advance_without_max_events_has_no_hidden_cap(monkeypatch) -> None:
     # The old facade gave the engine at most 50 M events when max_events was None and returned
-    # False. With a cap of 1 000 events per chunk the run needs hundreds of chunks: advance()
-    # must still reach the end.
-    monkeypatch.setattr(simulation, "_FIRST_CHUNK_EVENTS", 1_000)
-    monkeypatch.setattr(simulation, "_MAX_CHUNK_EVENTS", 1_000)
+    # False. With a cap of 500 events per chunk the run (about 4 x 10^4 events) needs dozens
+    # of chunks: advance() must still reach the end.
+    monkeypatch.setattr(simulation, "_FIRST_CHUNK_EVENTS", 500)
+    monkeypatch.setattr(simulation, "_MAX_CHUNK_EVENTS", 500)
     sim = vb.Simulation(_small())
     assert sim.advance() is True
     assert sim.time == sim.end_time
-    assert sim.counters()["events"] > 50 * 1_000
+    assert sim.counters()["events"] > 50 * 500
     assert sim.wall_seconds > 0
 
 
