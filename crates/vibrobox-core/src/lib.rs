@@ -6,11 +6,14 @@
 //! - [`vec2`], [`vector`] (the `Vector` trait over `Vec2` and `Vec3`), [`restitution`],
 //!   [`collision`], [`piston`], [`sine`], [`toi`]: pure physics and geometry;
 //! - [`calendar`], [`cells`]: the event calendar and the cell grid, each with a slow twin;
-//! - [`init`], [`observe`]: initial state and the time-averaged observables;
+//! - [`init`], [`observe`]: initial state and the time-averaged observables; [`velocities`],
+//!   [`fields`]: the velocity distributions and the coarse-grained fields a config may ask
+//!   for, with [`blocks`], their block sums and jackknife errors;
 //! - [`engine`]: the event loop that joins them; [`checkpoint`]: its exact save and restore;
 //!   [`config`], [`error`]: its input and failures; [`schema`]: the table of what it reports.
 #![warn(missing_docs)]
 
+pub mod blocks;
 pub mod calendar;
 pub mod cells;
 pub mod checkpoint;
@@ -18,6 +21,7 @@ pub mod collision;
 pub mod config;
 pub mod engine;
 pub mod error;
+pub mod fields;
 pub mod init;
 pub mod observe;
 pub mod piston;
@@ -27,12 +31,15 @@ pub mod sine;
 pub mod toi;
 pub mod vec2;
 pub mod vector;
+pub mod velocities;
 
 pub use calendar::{Calendar, ReferenceHeap, TournamentTree};
 pub use config::{BoundaryZ, EngineConfig, Limit, Neighbours, LIMITS, MAX_AREA_FRACTION};
 pub use engine::{Counters, Disk, Engine, EventKind};
 pub use error::{Error, Result};
+pub use fields::{FieldTable, Fields};
 pub use observe::{Frame, Profiles, TimeSeries};
 pub use restitution::Restitution;
 pub use sine::{toi_disk_sine, Flight, SineContact, SinePiston};
 pub use vector::{Vec3, Vector};
+pub use velocities::{VelocityHistograms, VelocityTable};

@@ -237,15 +237,22 @@ impl Measurement {
         }
     }
 
-    /// The block that time `t` falls in, if it lies in the window.
+    /// The index of the block that time `t` falls in, if it lies in the window (the observers
+    /// with block sums of their own file their samples by it).
     #[inline]
-    pub fn block(&mut self, t: f64) -> Option<&mut BlockSums> {
+    pub fn block_index(&self, t: f64) -> Option<usize> {
         if t < self.start || t >= self.end {
             return None;
         }
         let b = ((t - self.start) / (self.end - self.start) * self.blocks.len() as f64) as usize;
-        let last = self.blocks.len() - 1;
-        Some(&mut self.blocks[b.min(last)])
+        Some(b.min(self.blocks.len() - 1))
+    }
+
+    /// The block that time `t` falls in, if it lies in the window.
+    #[inline]
+    pub fn block(&mut self, t: f64) -> Option<&mut BlockSums> {
+        let b = self.block_index(t)?;
+        Some(&mut self.blocks[b])
     }
 
     /// Files one collision into the block that contains it (nothing outside the window).
@@ -334,8 +341,8 @@ impl Measurement {
         }
     }
 
-    /// The blocks that have started by time `now`, and the time they cover.
-    fn covered(&self, now: f64) -> (usize, f64) {
+    /// The blocks completed by time `now`, and the time they cover.
+    pub fn covered(&self, now: f64) -> (usize, f64) {
         if now <= self.start {
             return (0, 0.0);
         }

@@ -42,7 +42,7 @@ mod state;
 mod wall;
 
 use state::start_gap;
-pub(crate) use state::Bottom;
+pub(crate) use state::{wrap, Bottom};
 pub use state::{Disk, Slot, WallEvent};
 pub use wall::{Motion, Wall, WallId};
 

@@ -143,7 +143,7 @@ pub(super) fn start_gap(cfg: &EngineConfig) -> f64 {
 
 /// Wraps x into [0, l).
 #[inline]
-pub(super) fn wrap(x: f64, l: f64) -> f64 {
+pub(crate) fn wrap(x: f64, l: f64) -> f64 {
     if (0.0..l).contains(&x) {
         return x;
     }
