@@ -33,8 +33,8 @@ use sha2::{Digest, Sha256};
 /// First bytes of every checkpoint.
 pub const MAGIC: &[u8; 16] = b"vibrobox-ckpt\0\0\0";
 /// Format of the header and payload; bumped whenever either changes (2: checksum, state struct;
-/// 3: the cell grid's wraps along y).
-pub const FORMAT: u32 = 3;
+/// 3: the cell grid's wraps along y; 4: the velocity histograms and coarse-grained fields).
+pub const FORMAT: u32 = 4;
 /// The version of vibrobox-core, which must match to read a checkpoint.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Bytes of the SHA-256 digest at the end.
@@ -47,7 +47,9 @@ pub mod raw {
     use super::*;
     use crate::cells::CellLinks;
     use crate::engine::{Counters, Disk};
+    use crate::fields::Fields;
     use crate::observe::{Frame, Measurement};
+    use crate::velocities::VelocityHistograms;
     use serde::{Deserialize, Serialize};
 
     /// What a checkpoint stores: everything that evolves, nothing that follows from the config.
@@ -69,6 +71,8 @@ pub mod raw {
         pub measure: Measurement,
         pub lid_momentum: f64,
         pub piston_momentum: f64,
+        pub velocities: Option<VelocityHistograms>,
+        pub coarse_fields: Option<Fields>,
     }
 
     /// Header + payload + checksum around an encoded state.
@@ -154,6 +158,8 @@ impl<C: Calendar> Engine<C> {
             measure: self.measure.clone(),
             lid_momentum: self.lid_momentum,
             piston_momentum: self.piston_momentum,
+            velocities: self.velocities.clone(),
+            coarse_fields: self.coarse_fields.clone(),
         }
     }
 
@@ -233,10 +239,21 @@ impl<C: Calendar> Engine<C> {
         if !(s.lid_momentum.is_finite() && s.piston_momentum.is_finite()) {
             return refuse("wall momenta are not finite".into());
         }
+        match (&s.velocities, &e.velocities) {
+            (Some(got), Some(fresh)) => got.check_shape(fresh).map_err(Error::Checkpoint)?,
+            (None, None) => {}
+            _ => return refuse("velocity histograms: present or absent against the config".into()),
+        }
+        match (&s.coarse_fields, &e.coarse_fields) {
+            (Some(got), Some(fresh)) => got.check_shape(fresh).map_err(Error::Checkpoint)?,
+            (None, None) => {}
+            _ => return refuse("fields: present or absent against the config".into()),
+        }
         (e.disks, e.stamp, e.last_collision, e.slots) = (s.disks, s.stamp, s.last_collision, s.slots);
         (e.now, e.counters, e.watch_time, e.watch_events) = (now, c, s.watch_time, s.watch_events);
         (e.next_sample, e.next_snapshot, e.frames, e.measure) = (s.next_sample, s.next_snapshot as usize, s.frames, s.measure);
         (e.lid_momentum, e.piston_momentum) = (s.lid_momentum, s.piston_momentum);
+        (e.velocities, e.coarse_fields) = (s.velocities, s.coarse_fields);
         e.rebuild_calendar();
         e.check().map_err(|err| Error::Checkpoint(format!("the restored state breaks an invariant: {err}")))?;
         Ok(e)

@@ -122,6 +122,20 @@ pub struct EngineConfig {
     /// Candidate search for pair predictions (the O(N²) twin exists for tests).
     #[serde(default)]
     pub neighbours: Neighbours,
+    /// Whether to record the velocity distributions ([`crate::velocities`]) and their moments
+    /// in the summary. Omitted from the JSON when false, like the next two.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub velocity_histograms: bool,
+    /// Equal height bands of the velocity histograms, over the profiles' height range.
+    #[serde(default = "default_velocity_bands", skip_serializing_if = "is_default_velocity_bands")]
+    pub velocity_bands: usize,
+    /// Bins of each velocity histogram.
+    #[serde(default = "default_velocity_bins", skip_serializing_if = "is_default_velocity_bins")]
+    pub velocity_bins: usize,
+    /// Cells [nx, nz] of the coarse-grained fields ([`crate::fields`]; in 3D averaged over y);
+    /// empty (the default, omitted from the JSON) for none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fields: Vec<usize>,
 }
 
 /// The largest area fraction of the disks in the box at rest (between the piston's lowest
@@ -133,6 +147,9 @@ pub const MAX_AREA_FRACTION: f64 = 0.8;
 pub const MAX_PARTICLES: usize = 200_000_000;
 /// The most samples a run may take (the engine keeps every one).
 pub const MAX_SAMPLES: f64 = 5e8;
+/// The most numbers the coarse-grained fields may sum: cells × (blocks + phase bins + 1) (each
+/// of them 1 + 2 d sums, so at most about 110 MB in 3D).
+pub const MAX_FIELD_SUMS: usize = 2_000_000;
 
 /// A numeric bound the engine enforces on one field (or derived quantity) of the config.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -188,6 +205,10 @@ pub const LIMITS: &[Limit] = &[
     limit("watchdog_events", 1000.0, true, INF, false, ""),
     limit("watchdog_seconds", 0.0, false, INF, false, "s"),
     limit("snapshot_times", 0.0, true, INF, false, "s"),
+    limit("velocity_bands", 1.0, true, 1000.0, true, ""),
+    limit("velocity_bins", 2.0, true, 100_000.0, true, ""),
+    limit("fields", 1.0, true, 100_000.0, true, ""),
+    limit("field_sums", 0.0, true, MAX_FIELD_SUMS as f64, true, ""),
     limit("area_fraction", 0.0, false, MAX_AREA_FRACTION, false, ""),
 ];
 
@@ -199,6 +220,21 @@ fn is_two(d: &u8) -> bool {
 }
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
+}
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+fn default_velocity_bands() -> usize {
+    4
+}
+fn is_default_velocity_bands(n: &usize) -> bool {
+    *n == default_velocity_bands()
+}
+fn default_velocity_bins() -> usize {
+    160
+}
+fn is_default_velocity_bins(n: &usize) -> bool {
+    *n == default_velocity_bins()
 }
 fn smooth() -> f64 {
     -1.0
@@ -294,6 +330,10 @@ impl EngineConfig {
             watchdog_events: default_watchdog_events(),
             watchdog_seconds: default_watchdog_seconds(),
             neighbours: Neighbours::Cells,
+            velocity_histograms: false,
+            velocity_bands: default_velocity_bands(),
+            velocity_bins: default_velocity_bins(),
+            fields: vec![],
         }
     }
 
@@ -330,7 +370,19 @@ impl EngineConfig {
         let n = self.particles as f64;
         let samples = (self.warmup_seconds + self.measure_seconds) / self.sample_interval + 1.0;
         let profiles = 16.0 * (self.profile_bins * (self.phase_bins + 1)) as f64;
-        (400.0 * n + 1e6 + profiles, 81.0 * samples, 40.0 * n * self.snapshot_times.len() as f64)
+        (400.0 * n + 1e6 + profiles + self.observer_bytes(), 81.0 * samples, 40.0 * n * self.snapshot_times.len() as f64)
+    }
+
+    /// The memory of the velocity histograms and the coarse-grained fields [bytes].
+    fn observer_bytes(&self) -> f64 {
+        let d = self.dimensions as f64;
+        let histograms = if self.velocity_histograms {
+            8.0 * ((self.velocity_bands + 1) as f64 * (d + 1.0) * (self.velocity_bins as f64 + 5.0) + 20.0 * self.blocks as f64)
+        } else {
+            0.0
+        };
+        let cells: f64 = if self.fields.is_empty() { 0.0 } else { self.fields.iter().map(|&n| n as f64).product() };
+        histograms + 8.0 * (1.0 + 2.0 * d) * cells * (self.blocks + self.phase_bins + 1) as f64
     }
 
     /// The rough upper bound of the memory a run will hold, all parts together [bytes].
@@ -466,6 +518,32 @@ impl EngineConfig {
             return Err(Error::config("watchdog_events", self.watchdog_events, "must be at least 1000"));
         }
         positive("watchdog_seconds", self.watchdog_seconds, "s")?;
+        if !(1..=1000).contains(&self.velocity_bands) {
+            return Err(Error::config("velocity_bands", self.velocity_bands, "must be in 1..=1000"));
+        }
+        if !(2..=100_000).contains(&self.velocity_bins) {
+            return Err(Error::config("velocity_bins", self.velocity_bins, "must be in 2..=100000"));
+        }
+        if !self.fields.is_empty() {
+            let text = format!("{:?}", self.fields);
+            if self.fields.len() != 2 {
+                return Err(Error::config("fields", &text, "must be two numbers of cells, [nx, nz] (in 3D averaged over y)"));
+            }
+            if self.fields.iter().any(|n| !(1..=100_000).contains(n)) {
+                return Err(Error::config("fields", &text, "each number of cells must be in 1..=100000"));
+            }
+            let cells = self.fields[0] * self.fields[1];
+            if cells.saturating_mul(self.blocks + self.phase_bins + 1) > MAX_FIELD_SUMS {
+                return Err(Error::config(
+                    "fields",
+                    &text,
+                    &format!(
+                        "{cells} cells times (blocks {} + phase bins {} + 1) must be at most {MAX_FIELD_SUMS}: use fewer cells",
+                        self.blocks, self.phase_bins
+                    ),
+                ));
+            }
+        }
         if let Some(t) = self.snapshot_times.iter().find(|t| !t.is_finite() || **t < 0.0) {
             return Err(Error::config("snapshot_times", t, "snapshot times must be finite and >= 0 s"));
         }

@@ -84,6 +84,22 @@ pub const OBSERVABLES: &[Observable] = &[
     obs(Summary, Mean, "power_dissipated", "W", "energy lost in collisions per second"),
     obs(Summary, Mean, "pair_collision_rate", "1/s", "disk-disk collisions per second in the window"),
     obs(Summary, Mean, "virial_pressure", "N/m", "periodic box only: (N T + sum r_ij . dp_i / (2 tau)) / area, the collisional virial"),
+    obs(
+        Summary,
+        Mean,
+        "kurtosis_vx",
+        "",
+        "with output.velocity_histograms: <c_x^4>/<c_x^2>^2 of c = v - u about the mean velocity u (3 for a Maxwellian)",
+    ),
+    obs(Summary, Mean, "kurtosis_vy", "", "with output.velocity_histograms, 3D only: <c_y^4>/<c_y^2>^2 (3 for a Maxwellian)"),
+    obs(Summary, Mean, "kurtosis_vz", "", "with output.velocity_histograms: <c_z^4>/<c_z^2>^2 (3 for a Maxwellian)"),
+    obs(
+        Summary,
+        Mean,
+        "sonine_a2",
+        "",
+        "with output.velocity_histograms: Sonine coefficient d/(d+2) <|c|^4>/<|c|^2>^2 - 1 (0 for a Maxwellian)",
+    ),
     obs(Summary, Value, "measured_seconds", "s", "simulated time of the measurement window covered so far"),
     obs(Summary, Count, "particles", "", "number of disks N"),
     obs(Summary, Count, "events", "", "events processed since t = 0, of every kind"),
@@ -129,10 +145,15 @@ mod tests {
     use crate::{Engine, EngineConfig};
     use std::collections::BTreeSet;
 
-    fn expected_summary_keys(with_virial: bool) -> BTreeSet<String> {
+    /// The summary's keys: virial_pressure only in a periodic box, the velocity moments only
+    /// with velocity histograms (kurtosis_vy only in 3D).
+    fn expected_summary_keys(with_virial: bool, with_velocities: bool) -> BTreeSet<String> {
         let mut k = BTreeSet::new();
         for o in in_table(Table::Summary) {
             if o.name == "virial_pressure" && !with_virial {
+                continue;
+            }
+            if crate::velocities::SUMMARY_NAMES.contains(&o.name) && (!with_velocities || o.name == "kurtosis_vy") {
                 continue;
             }
             k.insert(o.name.to_string());
@@ -157,11 +178,12 @@ mod tests {
         let mut bed = EngineConfig::paper_bed(1.0);
         bed.measure_seconds = 0.2;
         let gas = EngineConfig::elastic_periodic(100, 0.3);
-        for (cfg, virial) in [(bed, false), (gas, true)] {
+        let observed = EngineConfig { velocity_histograms: true, fields: vec![4, 3], ..bed.clone() };
+        for (cfg, virial, velocities) in [(bed, false, false), (gas, true, false), (observed, false, true)] {
             let mut e = Engine::new(cfg).unwrap();
             e.advance(0.05, 100_000).unwrap();
             let keys: BTreeSet<String> = e.summary().into_keys().collect();
-            assert_eq!(keys, expected_summary_keys(virial));
+            assert_eq!(keys, expected_summary_keys(virial, velocities));
             for k in &keys {
                 assert!(summary_kind(k).is_some(), "{k}");
             }

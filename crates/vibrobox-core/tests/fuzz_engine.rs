@@ -153,50 +153,58 @@ fn config_in(geometry: impl Strategy<Value = Geometry>) -> impl Strategy<Value =
         (0.0f64..0.2, 0.05f64..0.5, 4u32..200, 0usize..=64),
         (1usize..=100, 2usize..=20, proptest::collection::vec(0.0f64..=1.0, 0..=3)),
         (any::<u64>(), prop_oneof![4 => Just(Neighbours::Cells), 1 => Just(Neighbours::AllPairs)]),
+        (any::<bool>(), 1usize..=6, 2usize..=50, prop_oneof![Just(vec![]), proptest::collection::vec(1usize..=8, 2)]),
     )
-        .prop_map(|(g, gravity, (pair, piston, lid), (rt_pair, rt_piston, rt_lid), tc, speed, run, out, (seed, neighbours))| {
-            let (warmup, measure, samples, phase_bins) = run;
-            let (profile_bins, blocks, snaps) = out;
-            let end = warmup + measure;
-            EngineConfig {
-                seed,
-                dimensions: 2,
-                depth: 0.0,
-                particles: g.particles,
-                diameter: g.diameter,
-                mass: 3e-5,
-                width: g.width,
-                gravity,
-                boundary: match g.kind {
-                    Kind::StaticFloor | Kind::Piston => BoundaryZ::PistonLid,
-                    Kind::Walls => BoundaryZ::Walls,
-                    Kind::Periodic => BoundaryZ::Periodic,
-                },
-                height: g.height,
-                amplitude: g.amplitude,
-                frequency: g.frequency,
-                pair_law: pair,
-                piston_law: piston,
-                lid_law: lid,
-                pair_tangential_restitution: rt_pair,
-                piston_tangential_restitution: rt_piston,
-                lid_tangential_restitution: rt_lid,
-                contact_time: tc,
-                initial_speed: speed,
-                warmup_seconds: warmup,
-                measure_seconds: measure,
-                sample_interval: end / samples as f64,
-                phase_bins: if g.kind == Kind::Piston { phase_bins } else { 0 },
-                // The last snapshot, after the end, keeps an event in the calendar for as long
-                // as the runs below step (bug D: `step()` with nothing left to happen panics).
-                snapshot_times: snaps.iter().map(|s| s * end).chain([2.0 * end]).collect(),
-                profile_bins,
-                blocks,
-                watchdog_events: WATCHDOG_EVENTS,
-                watchdog_seconds: 1e-9,
-                neighbours,
-            }
-        })
+        .prop_map(
+            |(g, gravity, (pair, piston, lid), (rt_pair, rt_piston, rt_lid), tc, speed, run, out, (seed, neighbours), observers)| {
+                let (velocity_histograms, velocity_bands, velocity_bins, fields) = observers;
+                let (warmup, measure, samples, phase_bins) = run;
+                let (profile_bins, blocks, snaps) = out;
+                let end = warmup + measure;
+                EngineConfig {
+                    seed,
+                    dimensions: 2,
+                    depth: 0.0,
+                    particles: g.particles,
+                    diameter: g.diameter,
+                    mass: 3e-5,
+                    width: g.width,
+                    gravity,
+                    boundary: match g.kind {
+                        Kind::StaticFloor | Kind::Piston => BoundaryZ::PistonLid,
+                        Kind::Walls => BoundaryZ::Walls,
+                        Kind::Periodic => BoundaryZ::Periodic,
+                    },
+                    height: g.height,
+                    amplitude: g.amplitude,
+                    frequency: g.frequency,
+                    pair_law: pair,
+                    piston_law: piston,
+                    lid_law: lid,
+                    pair_tangential_restitution: rt_pair,
+                    piston_tangential_restitution: rt_piston,
+                    lid_tangential_restitution: rt_lid,
+                    contact_time: tc,
+                    initial_speed: speed,
+                    warmup_seconds: warmup,
+                    measure_seconds: measure,
+                    sample_interval: end / samples as f64,
+                    phase_bins: if g.kind == Kind::Piston { phase_bins } else { 0 },
+                    // The last snapshot, after the end, keeps an event in the calendar for as long
+                    // as the runs below step (bug D: `step()` with nothing left to happen panics).
+                    snapshot_times: snaps.iter().map(|s| s * end).chain([2.0 * end]).collect(),
+                    profile_bins,
+                    blocks,
+                    watchdog_events: WATCHDOG_EVENTS,
+                    watchdog_seconds: 1e-9,
+                    neighbours,
+                    velocity_histograms,
+                    velocity_bands,
+                    velocity_bins,
+                    fields,
+                }
+            },
+        )
 }
 
 /// N = 1 … 60 at area fractions up to 0.3 (where the placement works, bug B).
@@ -287,7 +295,41 @@ fn run_checked(cfg: &EngineConfig) -> Result<Outcome, String> {
     if e.time() >= end && e.counters().samples != expected_samples(cfg) {
         return Err(format!("the run reached its end with {} samples, not {}", e.counters().samples, expected_samples(cfg)));
     }
+    check_observers(&e)?;
     Ok(Outcome::Ran)
+}
+
+/// What the observers report, wherever the run stopped: each velocity histogram with samples
+/// integrates to one less what fell outside its bins; the fields hold every disk of every
+/// measured sample (Σ density × cell volume = N).
+fn check_observers(e: &Engine) -> Result<(), String> {
+    let cfg = e.config();
+    if let Some(t) = e.velocity_table() {
+        let bins = cfg.velocity_bins;
+        for start in (0..t.band.len()).step_by(bins) {
+            let (samples, outside) = (t.samples[start] as f64, t.outside[start] as f64);
+            if samples == 0.0 || t.v_lo[start].is_nan() {
+                continue;
+            }
+            let integral: f64 = (start..start + bins).map(|r| t.density[r] * (t.v_hi[r] - t.v_lo[r])).sum();
+            if (integral + outside / samples - 1.0).abs() > 1e-9 {
+                return Err(format!(
+                    "velocity histogram of band {} {}: integral {integral}, outside {outside} of {samples}",
+                    t.band[start], t.component[start]
+                ));
+            }
+        }
+    }
+    if let Some(f) = e.field_table() {
+        let span = cfg.height + if cfg.boundary == BoundaryZ::PistonLid { cfg.amplitude } else { 0.0 };
+        let volume = cfg.width / cfg.fields[0] as f64 * span / cfg.fields[1] as f64;
+        let density = f.column("density").expect("a density column");
+        let total: f64 = density.iter().map(|d| d * volume).sum();
+        if !total.is_nan() && (total - cfg.particles as f64).abs() > 1e-9 * cfg.particles as f64 {
+            return Err(format!("the fields hold {total} disks, not {}", cfg.particles));
+        }
+    }
+    Ok(())
 }
 
 fn check_run(cfg: &EngineConfig) -> Result<Outcome, TestCaseError> {
@@ -484,6 +526,9 @@ const ENGINE_FIELDS: &[&str] = &[
     "blocks",
     "watchdog_events",
     "watchdog_seconds",
+    "velocity_bands",
+    "velocity_bins",
+    "fields",
 ];
 
 /// Whether a valid config would hold more memory than a test should take: many disks, or

@@ -181,6 +181,14 @@ impl<C: Calendar> Engine<C> {
         if measuring {
             self.measure.profile_sample(phase_bin);
         }
+        // The observers a config asked for read every particle's state at this time.
+        let (block, states) = (self.measure.block_index(t), self.disks.iter().map(|d| d.at(t, g)));
+        if let Some(h) = self.velocities.as_mut() {
+            h.sample(t, block, states.clone());
+        }
+        if let (Some(f), Some(b)) = (self.coarse_fields.as_mut(), block) {
+            f.sample(b, phase_bin, states);
+        }
         if let Some(b) = self.measure.block(t) {
             b.samples += 1.0;
             b.kinetic += ke;

@@ -51,11 +51,13 @@ use crate::cells::CellGrid;
 use crate::collision::Roughness;
 use crate::config::{BoundaryZ, EngineConfig, Neighbours};
 use crate::error::{Error, Result};
+use crate::fields::Fields;
 use crate::init::{place_disks, random_velocities, remove_drift, Region};
 use crate::observe::{Frame, Measurement};
 use crate::piston::Piston;
 use crate::restitution::Restitution;
 use crate::vec2::Vec2;
+use crate::velocities::VelocityHistograms;
 
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -184,6 +186,9 @@ pub struct Engine<C: Calendar = TournamentTree> {
     pub(crate) next_snapshot: usize,
     pub(crate) frames: Vec<Frame>,
     pub(crate) measure: Measurement,
+    /// The observers a config may ask for, fed at the samples.
+    pub(crate) velocities: Option<VelocityHistograms>,
+    pub(crate) coarse_fields: Option<Fields>,
     pub(crate) lid_momentum: f64,
     pub(crate) piston_momentum: f64,
     pub(crate) trace: Option<Vec<(f64, EventKind)>>,
@@ -280,6 +285,16 @@ impl<C: Calendar> Engine<C> {
         let end = cfg.warmup_seconds + cfg.measure_seconds;
         let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
         let measure = Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cfg.width);
+        let period_z = periodic.then_some(cfg.height);
+        let dims = cfg.dimensions as usize;
+        let velocities = cfg.velocity_histograms.then(|| {
+            let (bins, bands, blocks) = (cfg.velocity_bins, cfg.velocity_bands, cfg.blocks);
+            VelocityHistograms::new(dims, bins, bands, z_min, z_min + span, period_z, blocks, 0.5 * cfg.warmup_seconds)
+        });
+        let coarse_fields = (cfg.fields.len() == 2).then(|| {
+            let (w, depth, m) = (cfg.width, cfg.depth, cfg.mass);
+            Fields::new(dims, cfg.fields[0], cfg.fields[1], w, depth, z_min, z_min + span, period_z, m, cfg.blocks, phase_bins)
+        });
         // + 0.0 turns −0.0 into +0.0: the calendar orders times by their bits.
         let mut snapshot_times: Vec<f64> = cfg.snapshot_times.iter().map(|t| t + 0.0).collect();
         snapshot_times.sort_by(f64::total_cmp);
@@ -294,7 +309,7 @@ impl<C: Calendar> Engine<C> {
             narrow_x: grid.nx < 4,
             narrow_z: periodic && grid.nz < 4,
             skip_partner: !all_pairs && grid.nx >= 4 && (!periodic || grid.nz >= 4),
-            period_z: periodic.then_some(cfg.height),
+            period_z,
             lid_contact: (!periodic).then_some(cfg.height - radius),
             bottom,
             pair_law: cfg.pair_law,
@@ -316,6 +331,8 @@ impl<C: Calendar> Engine<C> {
             next_snapshot: 0,
             frames: Vec::new(),
             measure,
+            velocities,
+            coarse_fields,
             lid_momentum: 0.0,
             piston_momentum: 0.0,
             trace: None,

@@ -4,8 +4,10 @@ use super::state::wrap;
 use super::{Disk, Engine, Slot};
 use crate::calendar::Calendar;
 use crate::config::BoundaryZ;
+use crate::fields::FieldTable;
 use crate::observe::{Frame, Profiles, TimeSeries, Window};
 use crate::schema::{self, Kind, Table};
+use crate::velocities::{self, VelocityTable};
 use std::collections::BTreeMap;
 
 impl<C: Calendar> Engine<C> {
@@ -48,6 +50,12 @@ impl<C: Calendar> Engine<C> {
     pub fn summary(&self) -> BTreeMap<String, f64> {
         let means: Vec<&'static str> = schema::in_table(Table::Summary).filter(|o| o.kind == Kind::Mean).map(|o| o.name).collect();
         let mut out = self.measure.estimate(self.now, |w| means.iter().filter_map(|&name| self.mean(name, w).map(|v| (name, v))).collect());
+        if let Some(h) = &self.velocities {
+            for (name, v, e) in h.summary(self.measure.covered(self.now).0) {
+                out.insert(name.to_string(), v);
+                out.insert(format!("{name}_err"), e);
+            }
+        }
         for o in schema::in_table(Table::Summary) {
             match o.kind {
                 Kind::Mean => {}
@@ -62,6 +70,23 @@ impl<C: Calendar> Engine<C> {
             }
         }
         out
+    }
+
+    /// The velocity histograms (long form), when the config asks for them.
+    pub fn velocity_table(&self) -> Option<VelocityTable> {
+        self.velocities.as_ref().map(|h| h.table())
+    }
+
+    /// The time-averaged coarse-grained fields with their errors over the completed blocks,
+    /// when the config asks for them.
+    pub fn field_table(&self) -> Option<FieldTable> {
+        self.coarse_fields.as_ref().map(|f| f.table(self.measure.covered(self.now).0))
+    }
+
+    /// The coarse-grained fields by piston phase (no rows without phase bins), when the config
+    /// asks for them.
+    pub fn field_phase_table(&self) -> Option<FieldTable> {
+        self.coarse_fields.as_ref().map(|f| f.phase_table())
     }
 
     /// The event counts of [`schema::OBSERVABLES`](crate::schema::OBSERVABLES), table
@@ -102,6 +127,8 @@ impl<C: Calendar> Engine<C> {
         // one (the lid): their values are undefined, NaN (null in summary.json), not 0.
         let walls = self.cfg.boundary != BoundaryZ::Periodic;
         Some(match name {
+            // The velocity observer's own, from its own block sums (see `summary`).
+            _ if velocities::SUMMARY_NAMES.contains(&name) => return None,
             "lid_collision_rate" | "lid_impulse" | "lid_pressure" | "piston_collision_rate" | "piston_impulse" | "piston_pressure"
                 if !walls =>
             {
@@ -134,5 +161,7 @@ impl<C: Calendar> Engine<C> {
             + self.calendar.memory_bytes()
             + self.measure.memory_bytes()
             + self.frames.iter().map(|f| f.x.capacity() * 40).sum::<usize>()
+            + self.velocities.as_ref().map_or(0, |h| h.memory_bytes())
+            + self.coarse_fields.as_ref().map_or(0, |f| f.memory_bytes())
     }
 }
