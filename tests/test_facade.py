@@ -123,6 +123,25 @@ def test_a_stall_is_a_stall_error_with_its_data() -> None:
     assert isinstance(info.value, vb.EngineError)
     assert info.value.events >= 1000 and info.value.window == 1.0
     assert 0 <= info.value.time <= 0.3
+    assert info.value.contact_time == 1e-5
+
+
+def test_a_stall_recommends_the_tc_model_only_when_it_is_off() -> None:
+    """The watchdog's message (what vibrobox run prints): without the TC model it recommends
+    t_c > 0; with t_c already positive it must not, and names what else to change."""
+    strict = {"run.watchdog_events": 1000, "run.watchdog_seconds": 1.0}
+    with pytest.raises(vb.StallError) as off:
+        vb.Simulation(small().with_overrides({**strict, "collisions.contact_time": 0.0})).run()
+    assert off.value.contact_time == 0.0
+    assert "a contact time t_c > 0 (collisions.contact_time) usually cures it" in str(off.value)
+    with pytest.raises(vb.StallError) as on:
+        vb.Simulation(small().with_overrides(strict)).run()
+    message = str(on.value)
+    assert "t_c > 0" not in message
+    assert "although the TC model is on (collisions.contact_time = 0.00001 s)" in message
+    for key in ("increase collisions.contact_time", "collisions.restitution", "collisions.v0",
+                "system.layers", "run.watchdog_events", "run.watchdog_seconds"):
+        assert key in message, key
 
 
 def test_an_engine_config_error_names_the_users_key(monkeypatch) -> None:

@@ -47,6 +47,9 @@ class StallError(EngineError):
     """Events counted inside the window."""
     window: float
     """The window of simulated time [s]."""
+    contact_time: float
+    """The run's TC contact time t_c [s]; 0 when the TC model is off (the message then
+    recommends it, and otherwise says what else to change)."""
 
 class InternalError(EngineError):
     """A bug in vibrobox-core: a Rust panic caught at the boundary. The engine that raised it

@@ -49,19 +49,23 @@ class CheckpointError(EngineError):
 
 class StallError(EngineError):
     """The watchdog fired: events kept happening without simulated time advancing (inelastic
-    collapse; a contact time ``collisions.contact_time`` > 0 usually cures it).
+    collapse: without the TC model, a contact time ``collisions.contact_time`` > 0 usually
+    cures it; with it on, the message says what else to change).
 
     Attributes:
         time: simulated time at which the stall was detected [s].
         events: events counted inside the window.
         window: the window of simulated time [s] (``run.watchdog_seconds``).
+        contact_time: the run's TC contact time t_c [s] (0: the TC model was off).
     """
 
-    def __init__(self, message: str, *, time: float, events: int, window: float) -> None:
+    def __init__(self, message: str, *, time: float, events: int, window: float,
+                 contact_time: float = 0.0) -> None:
         super().__init__(message)
         self.time = time
         self.events = events
         self.window = window
+        self.contact_time = contact_time
 
 
 class OutputExistsError(FileExistsError):

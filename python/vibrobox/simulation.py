@@ -69,7 +69,8 @@ def _engine_errors(core: ModuleType) -> Iterator[None]:
     except core.CheckpointError as exc:
         raise CheckpointError(str(exc)) from exc
     except core.StallError as exc:
-        raise StallError(str(exc), time=exc.time, events=exc.events, window=exc.window) from exc
+        raise StallError(str(exc), time=exc.time, events=exc.events, window=exc.window,
+                         contact_time=exc.contact_time) from exc
     except core.InternalError as exc:
         raise EngineError(f"internal engine error: {exc}") from exc
     except core.EngineError as exc:

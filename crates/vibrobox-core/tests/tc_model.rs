@@ -91,8 +91,13 @@ fn tc_model_bounds_dissipative_collisions() {
 fn without_tc_the_dropped_bed_stalls() {
     let cfg = dropped_bed(0.0);
     let mut e = Engine::new(cfg).unwrap();
-    match e.advance(3.0, 5_000_000) {
-        Err(Error::Stall { time, events, window }) => {
+    let outcome = e.advance(3.0, 5_000_000);
+    match outcome.clone() {
+        Err(Error::Stall { time, events, window, contact_time }) => {
+            // Without the TC model the message recommends it.
+            assert_eq!(contact_time, 0.0);
+            let message = outcome.unwrap_err().to_string();
+            assert!(message.contains("a contact time t_c > 0 (collisions.contact_time) usually cures it"), "{message}");
             assert!(time > 0.0 && time < T_END, "stalled at t = {time}");
             assert!(events > 100_000, "{events}");
             assert_eq!(window, 1e-9);
@@ -101,4 +106,20 @@ fn without_tc_the_dropped_bed_stalls() {
         Err(other) => panic!("expected a stall, got {other}"),
         Ok(reached) => panic!("no stall: reached = {reached} at t = {} after {} events", e.time(), e.counters().events),
     }
+}
+
+/// With t_c > 0 a stall cannot be cured by "t_c > 0": the message says what else to change.
+/// Here a watchdog far stricter than the bed (10³ events within 1 s) fires on an ordinary run
+/// with t_c = 10 µs.
+#[test]
+fn a_stall_with_the_tc_model_on_does_not_recommend_it() {
+    let cfg = EngineConfig { watchdog_events: 1000, watchdog_seconds: 1.0, ..EngineConfig::paper_bed(1.0) };
+    let mut e = Engine::new(cfg).unwrap();
+    let outcome = e.advance(1.0, 1_000_000);
+    let Err(err @ Error::Stall { contact_time, .. }) = outcome else { panic!("expected a stall, got {outcome:?}") };
+    assert_eq!(contact_time, 1e-5);
+    let message = err.to_string();
+    assert!(!message.contains("t_c > 0"), "{message}");
+    assert!(message.contains("although the TC model is on (collisions.contact_time = 0.00001 s)"), "{message}");
+    assert!(message.contains("run.watchdog_events"), "{message}");
 }

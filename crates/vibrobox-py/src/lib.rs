@@ -32,7 +32,7 @@ create_exception!(
     _core,
     StallError,
     EngineError,
-    "Events kept happening without simulated time advancing (the watchdog). Attributes: time [s], events (int), window [s]."
+    "Events kept happening without simulated time advancing (the watchdog). Attributes: time [s], events (int), window [s], contact_time (the run's t_c [s], 0 when the TC model is off)."
 );
 create_exception!(
     _core,
@@ -55,12 +55,13 @@ fn to_py(e: Error) -> PyErr {
                     ("allowed", allowed.into_pyobject(py)?.into_any().unbind()),
                 ],
             ),
-            Error::Stall { time, events, window } => (
+            Error::Stall { time, events, window, contact_time } => (
                 StallError::new_err(msg),
                 vec![
                     ("time", time.into_pyobject(py)?.into_any().unbind()),
                     ("events", events.into_pyobject(py)?.into_any().unbind()),
                     ("window", window.into_pyobject(py)?.into_any().unbind()),
+                    ("contact_time", contact_time.into_pyobject(py)?.into_any().unbind()),
                 ],
             ),
             Error::Checkpoint(_) => (CheckpointError::new_err(msg), vec![]),

@@ -454,7 +454,8 @@ impl<C: Calendar> Engine<C> {
             self.watch_time = t;
             self.watch_events = self.counters.events;
         } else if self.counters.events - self.watch_events > self.cfg.watchdog_events {
-            return Err(Error::Stall { time: t, events: self.counters.events - self.watch_events, window: self.cfg.watchdog_seconds });
+            let (events, window, contact_time) = (self.counters.events - self.watch_events, self.cfg.watchdog_seconds, self.contact_time);
+            return Err(Error::Stall { time: t, events, window, contact_time });
         }
         Ok(())
     }
