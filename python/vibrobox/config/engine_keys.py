@@ -51,6 +51,12 @@ ENGINE_KEYS: dict[str, str] = {
     "depth": "system.depth",
     "waveform": "piston.waveform",
     "volume_fraction": "system.particles",
+    # The observers of issue 10.
+    "velocity_histograms": "output.velocity_histograms",
+    "velocity_bands": "output.velocity_bands",
+    "velocity_bins": "output.velocity_bins",
+    "fields": "output.fields",
+    "field_sums": "output.fields",
     # A restitution law on its own (vibrobox._core.restitution).
     "law": "collisions",
 }

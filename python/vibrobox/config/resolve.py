@@ -22,6 +22,7 @@ from vibrobox.config.limits import (
     DEFAULT_MEASURE_PERIODS,
     DEFAULT_SAMPLES_PER_PERIOD,
     DEFAULT_WARMUP_PERIODS,
+    ENGINE_LIMITS,
     EXCLUSIVE,
     MAX_AREA_FRACTION,
     MAX_PARTICLES,
@@ -150,6 +151,7 @@ def resolve(cfg: Config) -> Resolved:
                                    DEFAULT_MEASURE_PERIODS)
     sample_interval, phase_bins = _sampling(cfg, piston, warmup_seconds + measure_seconds)
     _check_blocks(cfg, measure_seconds, sample_interval)
+    _check_observers(cfg, phase_bins)
     snapshots = _snapshots(cfg, piston, disks.particles, warmup_seconds, measure_seconds)
     c = cfg.collisions
     pair_law, pair_t = _law(c, None)
@@ -394,6 +396,35 @@ def _check_blocks(cfg: Config, measure_seconds: float, sample_interval: float) -
     if cfg.run.blocks > samples:
         raise problem("run.blocks", cfg.run.blocks,
                       f"the measurement holds only {samples} samples; must be <= {samples}")
+
+
+def _check_observers(cfg: Config, phase_bins: int) -> None:
+    """The velocity histograms' keys only with ``output.velocity_histograms``; ``output.fields``
+    two numbers of cells within the engine's bounds, and no more sums (cells times blocks and
+    phase bins) than the engine allows."""
+    o = cfg.output
+    if not o.velocity_histograms:
+        for name in ("velocity_bands", "velocity_bins"):
+            if name in o.model_fields_set:
+                raise problem(f"output.{name}", getattr(o, name),
+                              "applies to the velocity histograms: give it with "
+                              "output.velocity_histograms = true")
+    if o.fields is None:
+        return
+    if len(o.fields) != 2:
+        raise problem("output.fields", o.fields, "must be two numbers of cells, [nx, nz] (in "
+                                                 "3D the fields are averaged over y)")
+    bound = ENGINE_LIMITS["fields"]
+    lo, hi = int(bound["min"]), int(bound["max"])
+    if any(not lo <= n <= hi for n in o.fields):
+        raise problem("output.fields", o.fields,
+                      f"each number of cells must be in {lo} ... {hi}")
+    cells = o.fields[0] * o.fields[1]
+    most = int(ENGINE_LIMITS["field_sums"]["max"])
+    if cells * (cfg.run.blocks + phase_bins + 1) > most:
+        raise problem("output.fields", o.fields,
+                      f"{cells} cells times (run.blocks = {cfg.run.blocks} + {phase_bins} phase "
+                      f"bins + 1) must be at most {most}: use fewer cells")
 
 
 def _law(table: CollisionsConfig, override: LawOverride | None) -> tuple[dict[str, Any], float]:

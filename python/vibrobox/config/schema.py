@@ -171,6 +171,16 @@ class OutputConfig(_Table):
         "binary", description="VTK encoding of the snapshots: binary or ascii")
     profile_bins: int = _num(50, "height bins of the profiles",
                              **engine_bound("profile_bins", integer=True))
+    velocity_histograms: bool = Field(
+        False, description="record velocities.parquet (velocity distributions) and the "
+                           "kurtosis and Sonine a2 in the summary")
+    velocity_bands: int = _num(4, "equal height bands of the velocity histograms",
+                               **engine_bound("velocity_bands", integer=True))
+    velocity_bins: int = _num(160, "bins of each velocity histogram",
+                              **engine_bound("velocity_bins", integer=True))
+    fields: list[int] | None = Field(
+        None, description="cells [nx, nz] of the coarse-grained fields (fields.parquet; 3D: "
+                          "averaged over y)")
 
 
 #: The model of each table, by its dotted path, for error messages and overrides.
@@ -366,7 +376,9 @@ class Config(_Table):
         engine JSON of a 2D two-parabola config is byte for byte what it was before they
         existed (the recorded 2D traces' configs), and an engine without a feature refuses the
         config that needs it (it rejects unknown fields) instead of running something else;
-        :func:`vibrobox.config.features.require_features` says so first, naming the key."""
+        :func:`vibrobox.config.features.require_features` says so first, naming the key. The
+        observers likewise: ``velocity_histograms``, ``velocity_bands`` and ``velocity_bins``
+        only with ``output.velocity_histograms``, ``fields`` only with ``output.fields``."""
         r = self._resolved
         s, c = self.system, self.collisions
         extra: dict[str, Any] = {}
@@ -374,6 +386,12 @@ class Config(_Table):
             extra.update(dimensions=3, depth=r.depth)
         if self.piston.waveform != "two-parabola":
             extra["waveform"] = self.piston.waveform
+        o = self.output
+        if o.velocity_histograms:
+            extra.update(velocity_histograms=True, velocity_bands=o.velocity_bands,
+                         velocity_bins=o.velocity_bins)
+        if o.fields is not None:
+            extra["fields"] = list(o.fields)
         return {
             "seed": self.seed,
             "particles": r.particles,
@@ -435,9 +453,9 @@ def _pick(run: RunConfig, periods_key: str, seconds_key: str, has_piston: bool,
 
 def _output_table(o: OutputConfig) -> dict[str, Any]:
     """``[output]`` in full. The keys of snapshots at any time (``snapshot_interval``,
-    ``frames_per_period``, ``snapshot_warmup``) and ``movie`` are written only when in use, so
-    the resolved config (and the id of a sweep point) of a run that uses none of them stays
-    what it was before they existed."""
+    ``frames_per_period``, ``snapshot_warmup``), ``movie``, the velocity histograms' and
+    ``fields`` are written only when in use, so the resolved config (and the id of a sweep
+    point) of a run that uses none of them stays what it was before they existed."""
     table: dict[str, Any] = {"snapshots": o.snapshots}
     if o.snapshot_interval is not None:
         table["snapshot_interval"] = o.snapshot_interval
@@ -448,6 +466,11 @@ def _output_table(o: OutputConfig) -> dict[str, Any]:
     table.update(snapshot_format=o.snapshot_format, profile_bins=o.profile_bins)
     if o.movie:
         table["movie"] = True
+    if o.velocity_histograms:
+        table.update(velocity_histograms=True, velocity_bands=o.velocity_bands,
+                     velocity_bins=o.velocity_bins)
+    if o.fields is not None:
+        table["fields"] = list(o.fields)
     return table
 
 
