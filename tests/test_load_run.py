@@ -40,6 +40,13 @@ CASES = {
                 "blocks": 2},
         "output": {"snapshots": 3},
     },
+    "observed": {
+        **SMALL,
+        "run": {"warmup_periods": 1, "measure_periods": 2, "samples_per_period": 8,
+                "blocks": 2},
+        "output": {"snapshots": 2, "velocity_histograms": True, "velocity_bands": 2,
+                   "fields": [3, 2]},
+    },
 }
 
 
@@ -54,8 +61,13 @@ def assert_results_equal(got: vb.Result, want: vb.Result) -> None:
     assert set(got.summary) == set(want.summary)
     for key, value in want.summary.items():
         assert _same(got.summary[key], value), (key, got.summary[key], value)
-    for name in ("timeseries", "profiles", "profiles_phase"):
-        pd.testing.assert_frame_equal(getattr(got, name), getattr(want, name), check_exact=True)
+    for name in ("timeseries", "profiles", "profiles_phase", "velocities", "fields",
+                 "fields_phase"):
+        if getattr(want, name) is None:
+            assert getattr(got, name) is None, name
+        else:
+            pd.testing.assert_frame_equal(getattr(got, name), getattr(want, name),
+                                          check_exact=True)
     assert len(got.snapshots) == len(want.snapshots)
     for mine, theirs in zip(got.snapshots, want.snapshots):
         assert set(mine) == set(theirs)

@@ -25,11 +25,15 @@ GAS = {"boundary": {"z": "periodic", "height": 0.03}, "system": {"particles": 60
                "blocks": 4}}
 
 
-@pytest.mark.parametrize("config, periodic", [(SHORT, False), (GAS, True)],
-                         ids=["piston-lid", "periodic"])
-def test_every_key_of_a_real_run_is_described(config, periodic) -> None:
+OBSERVED = {**SHORT, "output": {"velocity_histograms": True, "fields": [4, 2]}}
+
+
+@pytest.mark.parametrize("config, periodic, velocities",
+                         [(SHORT, False, False), (GAS, True, False), (OBSERVED, False, True)],
+                         ids=["piston-lid", "periodic", "velocity-histograms"])
+def test_every_key_of_a_real_run_is_described(config, periodic, velocities) -> None:
     result = vb.Simulation(config).run()
-    assert set(result.summary) == obs.summary_keys(periodic=periodic)
+    assert set(result.summary) == obs.summary_keys(periodic=periodic, velocities=velocities)
     for key in result.summary:
         base = key.removesuffix("_err")
         assert key in obs.SUMMARY or obs.SUMMARY[base].kind == "mean", key
@@ -50,7 +54,8 @@ def test_the_package_lists_derive_from_the_table() -> None:
     from vibrobox.cli.run import _summary_table
     from vibrobox.sweep import table
 
-    assert set(table.SUMMARY_COLUMNS) == obs.summary_keys(periodic=True) - {"seed"}
+    assert set(table.SUMMARY_COLUMNS) == obs.summary_keys(periodic=True, velocities=True,
+                                                          dimensions=3) - {"seed"}
     assert set(obs.count_names()) <= table._INT_COLUMNS
     summary = vb.Simulation(SHORT).run().summary
     rows = _summary_table(summary).columns[0]._cells

@@ -103,6 +103,38 @@ class Profiles(TypedDict):
     phase_density: FloatArray
     phase_kinetic_energy: FloatArray
 
+class VelocityHistograms(TypedDict):
+    """The velocity histograms in long form, one row per (band, component, bin): the groups
+    in order band -1 (the whole box), 0, 1, ... (from the bottom), and within each the
+    components (``vx``, ``vy`` in 3D, ``vz``, then ``speed``), each with its bins in order."""
+
+    band: npt.NDArray[np.int64]
+    z_min: FloatArray
+    """Bottom of the group's height range [m]."""
+    z_max: FloatArray
+    """Top of the group's height range [m]."""
+    component: list[str]
+    v_lo: FloatArray
+    """Lower bin edge [m/s] (NaN while nothing moved)."""
+    v_hi: FloatArray
+    """Upper bin edge [m/s]."""
+    v: FloatArray
+    """Bin centre [m/s]."""
+    density: FloatArray
+    """count / (samples x bin width) [s/m]."""
+    count: npt.NDArray[np.uint64]
+    """Particle-samples in the bin."""
+    samples: npt.NDArray[np.uint64]
+    """Particle-samples of the group."""
+    outside: npt.NDArray[np.uint64]
+    """Particle-samples of the group outside its bins."""
+    mean: FloatArray
+    """The group's mean of the variable [m/s]."""
+    variance: FloatArray
+    """About the mean [m^2/s^2]."""
+    kurtosis: FloatArray
+    """<(x - mean)^4> / variance^2."""
+
 class Observable(TypedDict):
     """One entry of ``observables()``."""
 
@@ -167,6 +199,22 @@ class Engine:
 
     def snapshots(self) -> list[Frame]:
         """The snapshots recorded at the requested times."""
+
+    def velocities(self) -> VelocityHistograms | None:
+        """The velocity histograms over the measurement so far, or None when the config does
+        not ask for them (``velocity_histograms``)."""
+
+    def fields(self) -> dict[str, FloatArray] | None:
+        """The time-averaged coarse-grained fields, columns in order: ``x``, ``z`` (cell
+        centres [m], one row per cell, x fastest), then ``density``, ``vx``, (``vy``),
+        ``vz``, ``temperature``, ``temperature_xx``, (``temperature_yy``), ``temperature_zz``,
+        each followed by its ``_err`` (jackknife over the completed blocks); None when the
+        config does not ask for them (``fields``)."""
+
+    def fields_phase(self) -> dict[str, FloatArray] | None:
+        """The coarse-grained fields by piston phase: ``phase``, ``x``, ``z`` and the same
+        quantities without errors, one row per phase bin and cell (none without phase bins);
+        None when the config does not ask for them."""
 
     def check(self) -> None:
         """Verifies the invariants (overlaps, containment, calendar); raises ``EngineError`` if

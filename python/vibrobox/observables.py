@@ -19,6 +19,7 @@ __all__ = [
     "FACADE",
     "OBSERVABLES",
     "SUMMARY",
+    "VELOCITY_MOMENTS",
     "Observable",
     "count_names",
     "counter_names",
@@ -110,12 +111,24 @@ def counter_names() -> tuple[str, ...]:
     return tuple(COUNTERS)
 
 
-def summary_keys(*, periodic: bool) -> frozenset[str]:
+#: The summary values of the velocity histograms (``output.velocity_histograms``; the
+#: kurtosis of vy in 3D only).
+VELOCITY_MOMENTS: tuple[str, ...] = ("kurtosis_vx", "kurtosis_vy", "kurtosis_vz", "sonine_a2")
+
+
+def summary_keys(*, periodic: bool, velocities: bool = False,
+                 dimensions: int = 2) -> frozenset[str]:
     """Every key of a complete run's summary: each observable, the ``_err`` twin of each mean;
-    ``virial_pressure`` (and its error) only in a box periodic in z."""
+    ``virial_pressure`` (and its error) only in a box periodic in z; the velocity moments
+    (:data:`VELOCITY_MOMENTS`) only with ``velocities`` (the run recorded velocity histograms),
+    ``kurtosis_vy`` only in 3D."""
     keys: set[str] = set()
     for name, o in SUMMARY.items():
         if name == "virial_pressure" and not periodic:
+            continue
+        if name in VELOCITY_MOMENTS and not velocities:
+            continue
+        if name == "kurtosis_vy" and dimensions != 3:
             continue
         keys.add(name)
         if o.kind == "mean":

@@ -16,8 +16,8 @@ import pandas as pd
 from vibrobox.config import Config
 from vibrobox.io.writers import write_result
 
-__all__ = ["Result", "RunDirectoryError", "load_run", "profile_frames", "py_scalar",
-           "snapshot_dict", "timeseries_frame"]
+__all__ = ["Result", "RunDirectoryError", "field_frame", "load_run", "profile_frames",
+           "py_scalar", "snapshot_dict", "timeseries_frame", "velocity_frame"]
 
 
 @dataclass
@@ -42,6 +42,19 @@ class Result:
         snapshots: the snapshots taken at ``config.resolved.snapshot_times``, each a dict with
             ``x``, ``z``, ``vx``, ``vz``, ``omega`` (numpy arrays) and ``time``, ``piston_z``; in
             3D also ``y`` and ``vy``, and ``omega`` is the angular velocity vector, shape (N, 3).
+        velocities: with ``output.velocity_histograms``, the velocity distributions in long
+            form, one row per bin (see :func:`velocity_frame`): ``band`` (-1 for the whole box,
+            else the height band from 0 at the bottom), ``z_min``, ``z_max`` [m], ``component``
+            (``vx``, ``vy`` in 3D, ``vz``, ``speed``), ``v_lo``, ``v_hi``, ``v`` [m/s],
+            ``density`` (probability density [s/m]), ``count``, ``samples``, ``outside``
+            (particle-samples in the bin, in the group, outside its bins), ``mean`` [m/s],
+            ``variance`` [m^2/s^2], ``kurtosis``; else None.
+        fields: with ``output.fields``, the time-averaged coarse-grained fields, one row per
+            cell (x fastest): ``x``, ``z`` (cell centre [m]), ``density`` [1/m^2; 1/m^3 in 3D],
+            ``vx``, (``vy``), ``vz`` [m/s], ``temperature``, ``temperature_xx``, (``_yy``),
+            ``temperature_zz`` [J], each with its ``_err``; else None.
+        fields_phase: the same by piston phase, with a ``phase`` column and no errors (no
+            rows without phase bins); None without ``output.fields``.
         counters: the engine's event counters at the end of the run.
         stopped_by: ``"SIGINT"`` or ``"SIGTERM"`` when a signal stopped the run early, else
             None.
@@ -55,6 +68,9 @@ class Result:
     profiles: pd.DataFrame
     profiles_phase: pd.DataFrame
     snapshots: list[dict[str, Any]] = field(default_factory=list)
+    velocities: pd.DataFrame | None = None
+    fields: pd.DataFrame | None = None
+    fields_phase: pd.DataFrame | None = None
     counters: dict[str, int] = field(default_factory=dict)
     stopped_by: str | None = None
     checkpoint: Path | None = None
@@ -131,6 +147,46 @@ def profile_frames(raw: Mapping[str, Any]) -> tuple[pd.DataFrame, pd.DataFrame]:
     return profiles, profiles_phase
 
 
+#: The columns of velocities.parquet, in order, and their dtypes (``component`` holds strings:
+#: pandas' default string dtype, ``object`` before pandas 3).
+VELOCITY_COLUMNS: dict[str, str] = {
+    "band": "int64", "z_min": "float64", "z_max": "float64", "component": "string",
+    "v_lo": "float64", "v_hi": "float64", "v": "float64", "density": "float64",
+    "count": "int64", "samples": "int64", "outside": "int64", "mean": "float64",
+    "variance": "float64", "kurtosis": "float64",
+}
+
+
+def velocity_frame(raw: Mapping[str, Any]) -> pd.DataFrame:
+    """The engine's velocity histograms (``Engine.velocities()``) as a DataFrame with the
+    columns and dtypes of :data:`VELOCITY_COLUMNS`."""
+    return pd.DataFrame({
+        name: (pd.Series([str(c) for c in raw[name]]) if dtype == "string"
+               else np.asarray(raw[name]).astype(dtype))
+        for name, dtype in VELOCITY_COLUMNS.items()
+    })
+
+
+def field_frame(raw: Mapping[str, Any]) -> pd.DataFrame:
+    """The engine's coarse-grained fields (``Engine.fields()`` or ``fields_phase()``) as a
+    DataFrame of float64 columns, in the engine's order."""
+    return pd.DataFrame({name: np.asarray(v, dtype=np.float64) for name, v in raw.items()})
+
+
+def field_quantities(dimensions: int) -> tuple[str, ...]:
+    """The quantities of a cell, in the engine's order (each time-averaged one also has an
+    ``_err`` column)."""
+    axes = ("x", "y", "z") if dimensions == 3 else ("x", "z")
+    return ("density", *(f"v{a}" for a in axes), "temperature",
+            *(f"temperature_{a}{a}" for a in axes))
+
+
+def velocity_components(dimensions: int) -> tuple[str, ...]:
+    """The histogrammed variables, in the engine's order: the components (z last), the
+    speed."""
+    return ("vx", "vy", "vz", "speed") if dimensions == 3 else ("vx", "vz", "speed")
+
+
 class RunDirectoryError(ValueError):
     """A run directory cannot be read back: a file is missing or does not parse (the message
     names it), or its files disagree with each other."""
@@ -158,16 +214,18 @@ def load_run(run_dir: str | Path, *, snapshots: bool = True) -> Result:
     The config from ``config.toml``, the summary from ``summary.json`` (its nulls, the values
     that could not be computed, back as NaN), the tables from the Parquet files, the snapshots
     from the VTK files (``x``, ``z``, ``vx``, ``vz``, ``omega``, ``time``, ``piston_z``, NaN in
-    a periodic box; bit for bit, in either encoding) and the counters the summary holds
-    (``events``, ``collisions`` of each kind, ...; the engine's few others are not written to
-    files). ``Result.write`` of what comes back writes the same files again.
+    a periodic box; bit for bit, in either encoding), the velocity histograms and the fields
+    when the config takes them, and the counters the summary holds (``events``, ``collisions``
+    of each kind, ...; the engine's few others are not written to files). ``Result.write`` of
+    what comes back writes the same files again.
 
     Args:
         snapshots: read the snapshots too (False leaves ``snapshots`` empty, quicker).
 
     Raises:
-        RunDirectoryError: a file is missing or does not parse (naming it), or the snapshots
-            are not the ones the config takes.
+        RunDirectoryError: a file is missing or does not parse (naming it), or the snapshots,
+            velocity histograms or fields are not the ones the config takes (their columns,
+            rows, groups and grid; counts that do not add up to their samples).
     """
     from vibrobox.config import Config
     from vibrobox.observables import SUMMARY, counter_names
@@ -200,10 +258,89 @@ def load_run(run_dir: str | Path, *, snapshots: bool = True) -> Result:
             raise RunDirectoryError(
                 f"'{d / 'snapshots.pvd'}' lists {len(times)} snapshots that are not the "
                 f"{len(expected)} its config.toml takes")
+    velocities = fields = fields_phase = None
+    if cfg.output.velocity_histograms:
+        velocities = _read(d / "velocities.parquet", "a Parquet table", pd.read_parquet)
+        _check_velocities(d / "velocities.parquet", velocities, cfg)
+    if cfg.output.fields is not None:
+        fields = _read(d / "fields.parquet", "a Parquet table", pd.read_parquet)
+        fields_phase = _read(d / "fields_phase.parquet", "a Parquet table", pd.read_parquet)
+        _check_fields(d, fields, fields_phase, cfg)
     counters = {name: int(summary[name]) for name in counter_names()
                 if isinstance(summary.get(name), int)}
     return Result(config=cfg, summary=summary, timeseries=timeseries, profiles=profiles,
-                  profiles_phase=profiles_phase, snapshots=frames, counters=counters)
+                  profiles_phase=profiles_phase, snapshots=frames, velocities=velocities,
+                  fields=fields, fields_phase=fields_phase, counters=counters)
+
+
+def _check_velocities(path: Path, table: pd.DataFrame, cfg: Config) -> None:
+    """velocities.parquet is the table its config takes: the columns and dtypes, the groups
+    (every band and component, ``velocity_bins`` rows each, bins contiguous), counts that add
+    up to the samples and densities that are the counts."""
+    def refuse(why: str) -> RunDirectoryError:
+        return RunDirectoryError(f"'{path}' is not the velocity histograms its config.toml "
+                                 f"takes: {why}")
+
+    columns = {c: "string" if pd.api.types.is_string_dtype(t) else str(t)
+               for c, t in table.dtypes.items()}
+    if columns != VELOCITY_COLUMNS:
+        raise refuse(f"columns {columns}, expected {VELOCITY_COLUMNS}")
+    o = cfg.output
+    components = velocity_components(cfg.resolved.dimensions)
+    bins = o.velocity_bins
+    groups = [(b, c) for b in range(-1, o.velocity_bands) for c in components]
+    if len(table) != len(groups) * bins:
+        raise refuse(f"{len(table)} rows, expected {len(groups)} groups of {bins} bins")
+    band = table["band"].to_numpy().reshape(len(groups), bins)
+    comp = table["component"].to_numpy().reshape(len(groups), bins)
+    for k, (b, c) in enumerate(groups):
+        if not ((band[k] == b).all() and (comp[k] == c).all()):
+            raise refuse(f"rows {k * bins} to {(k + 1) * bins - 1} are not band {b} {c}")
+    count = table["count"].to_numpy().reshape(len(groups), bins)
+    samples = table["samples"].to_numpy().reshape(len(groups), bins)
+    outside = table["outside"].to_numpy().reshape(len(groups), bins)
+    if ((samples != samples[:, :1]).any() or (outside != outside[:, :1]).any()
+            or (count < 0).any() or (count.sum(axis=1) + outside[:, 0] != samples[:, 0]).any()):
+        raise refuse("the counts in the bins and outside them do not add up to the samples")
+    width = (table["v_hi"] - table["v_lo"]).to_numpy()
+    with np.errstate(invalid="ignore", divide="ignore"):
+        expected = table["count"].to_numpy() / (table["samples"].to_numpy() * width)
+    density = table["density"].to_numpy()
+    same = np.isclose(density, expected, rtol=1e-12, atol=0.0) | (
+        np.isnan(density) & np.isnan(expected))
+    if not same.all():
+        raise refuse(f"row {int(np.argmin(same))}: the density is not count / (samples x width)")
+
+
+def _check_fields(d: Path, fields: pd.DataFrame, fields_phase: pd.DataFrame,
+                  cfg: Config) -> None:
+    """fields.parquet and fields_phase.parquet are the tables their config takes: the
+    columns, one row per cell (and phase bin), the cell centres of the config's grid."""
+    r = cfg.resolved
+    quantities = field_quantities(r.dimensions)
+    nx, nz = cfg.output.fields or (0, 0)
+    z_lo = -r.amplitude if cfg.boundary.z == "piston-lid" else 0.0
+    span = r.height - z_lo
+    cell = np.arange(nx * nz)
+    x = (cell % nx + 0.5) * (cfg.system.width / nx)
+    z = z_lo + (cell // nx + 0.5) * (span / nz)
+    for path, table, columns, repeat in (
+        (d / "fields.parquet", fields,
+         ["x", "z", *(c for q in quantities for c in (q, f"{q}_err"))], 1),
+        (d / "fields_phase.parquet", fields_phase, ["phase", "x", "z", *quantities],
+         r.phase_bins),
+    ):
+        def refuse(why: str, path: Path = path) -> RunDirectoryError:
+            return RunDirectoryError(f"'{path}' is not the fields its config.toml takes: {why}")
+
+        if list(table.columns) != columns or any(str(t) != "float64" for t in table.dtypes):
+            raise refuse(f"columns {list(table.columns)}, expected {columns} (float64)")
+        if len(table) != repeat * nx * nz:
+            raise refuse(f"{len(table)} rows, expected {repeat} x {nx} x {nz}")
+        if repeat and not (np.allclose(table["x"], np.tile(x, repeat), rtol=1e-12, atol=0.0)
+                           and np.allclose(table["z"], np.tile(z, repeat), rtol=1e-12,
+                                           atol=1e-15)):
+            raise refuse(f"its cells are not the {nx} x {nz} grid over the box")
 
 
 def _read_snapshots(d: Path) -> list[dict[str, Any]]:

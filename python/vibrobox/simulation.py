@@ -26,7 +26,15 @@ from vibrobox.config.engine_keys import engine_config_error
 from vibrobox.errors import CheckpointError, EngineError, StallError
 from vibrobox.io.atomic import write_bytes
 from vibrobox.observables import derived_fractions
-from vibrobox.result import Result, profile_frames, py_scalar, snapshot_dict, timeseries_frame
+from vibrobox.result import (
+    Result,
+    field_frame,
+    profile_frames,
+    py_scalar,
+    snapshot_dict,
+    timeseries_frame,
+    velocity_frame,
+)
 
 __all__ = ["CheckpointWarning", "ProgressCallback", "Result", "Simulation"]
 
@@ -449,6 +457,8 @@ class Simulation:
             timeseries = timeseries_frame(self._engine.timeseries())
             profiles, profiles_phase = profile_frames(self._engine.profiles())
             snapshots = [snapshot_dict(s) for s in self._engine.snapshots()]
+            velocities = self._engine.velocities()
+            fields, fields_phase = self._engine.fields(), self._engine.fields_phase()
             counters = {k: int(v) for k, v in self._engine.counters().items()}
         wall = self._wall_seconds
         summary.update(derived_fractions(summary))
@@ -462,6 +472,9 @@ class Simulation:
         )
         return Result(config=self.config, summary=summary, timeseries=timeseries,
                       profiles=profiles, profiles_phase=profiles_phase, snapshots=snapshots,
+                      velocities=None if velocities is None else velocity_frame(velocities),
+                      fields=None if fields is None else field_frame(fields),
+                      fields_phase=None if fields_phase is None else field_frame(fields_phase),
                       counters=counters)
 
 

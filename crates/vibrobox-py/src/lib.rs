@@ -8,7 +8,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use vibrobox_core::{schema, EngineConfig, Error, Frame, Restitution};
+use vibrobox_core::{schema, EngineConfig, Error, FieldTable, Frame, Restitution};
 
 create_exception!(
     _core,
@@ -113,6 +113,14 @@ fn frame_dict<'py>(py: Python<'py>, f: &Frame) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("vx", PyArray1::from_slice(py, &f.vx))?;
     d.set_item("vz", PyArray1::from_slice(py, &f.vz))?;
     d.set_item("omega", PyArray1::from_slice(py, &f.omega))?;
+    Ok(d)
+}
+
+fn columns_dict<'py>(py: Python<'py>, t: &FieldTable) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, values) in &t.columns {
+        d.set_item(name, PyArray1::from_slice(py, values))?;
+    }
     Ok(d)
 }
 
@@ -222,6 +230,40 @@ impl Engine {
             l.append(frame_dict(py, f)?)?;
         }
         Ok(l)
+    }
+
+    /// The velocity histograms as long-form columns (numpy; `component` a list of str), or None
+    /// when the config does not ask for them.
+    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(t) = self.inner.velocity_table() else { return Ok(None) };
+        let d = PyDict::new(py);
+        d.set_item("band", PyArray1::from_slice(py, &t.band))?;
+        d.set_item("z_min", PyArray1::from_slice(py, &t.z_min))?;
+        d.set_item("z_max", PyArray1::from_slice(py, &t.z_max))?;
+        d.set_item("component", PyList::new(py, &t.component)?)?;
+        d.set_item("v_lo", PyArray1::from_slice(py, &t.v_lo))?;
+        d.set_item("v_hi", PyArray1::from_slice(py, &t.v_hi))?;
+        d.set_item("v", PyArray1::from_slice(py, &t.v))?;
+        d.set_item("density", PyArray1::from_slice(py, &t.density))?;
+        d.set_item("count", PyArray1::from_slice(py, &t.count))?;
+        d.set_item("samples", PyArray1::from_slice(py, &t.samples))?;
+        d.set_item("outside", PyArray1::from_slice(py, &t.outside))?;
+        d.set_item("mean", PyArray1::from_slice(py, &t.mean))?;
+        d.set_item("variance", PyArray1::from_slice(py, &t.variance))?;
+        d.set_item("kurtosis", PyArray1::from_slice(py, &t.kurtosis))?;
+        Ok(Some(d))
+    }
+
+    /// The coarse-grained fields, time-averaged with `_err` columns, as numpy columns in
+    /// order, or None when the config does not ask for them.
+    fn fields<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        self.inner.field_table().map(|t| columns_dict(py, &t)).transpose()
+    }
+
+    /// The coarse-grained fields by piston phase (no rows without phase bins), or None when
+    /// the config does not ask for them.
+    fn fields_phase<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        self.inner.field_phase_table().map(|t| columns_dict(py, &t)).transpose()
     }
 
     /// Verifies the invariants (overlaps, containment, calendar); raises EngineError if broken.

@@ -9,6 +9,9 @@ Layout of ``DIR``:
 - ``profiles.parquet``: time-averaged profiles (``z``, ``density``, ``kinetic_energy``);
 - ``profiles_phase.parquet``: phase-resolved profiles, long form (``phase``, ``z``,
   ``density``, ``kinetic_energy``; no rows when the run had no phase bins);
+- ``velocities.parquet``: the velocity histograms, long form, with ``output.velocity_histograms``;
+- ``fields.parquet``, ``fields_phase.parquet``: the coarse-grained fields, time-averaged and by
+  phase, with ``output.fields``;
 - ``snapshots.pvd`` and ``snapshots/*.vtp``: the snapshots, when any were asked for (see
   :mod:`vibrobox.io.vtk`).
 
@@ -54,13 +57,15 @@ __all__ = [
     "fallback_dirs",
     "json_text",
     "jsonable",
+    "observer_files",
     "write_json",
     "write_result",
     "write_result_or_fallback",
     "write_summary",
 ]
 
-#: Files every run writes (snapshot files come in addition when snapshots were asked for).
+#: Files every run writes (snapshot files come in addition when snapshots were asked for, and
+#: those of :func:`observer_files` when their observers were).
 OUTPUT_FILES = (
     "config.toml",
     "summary.json",
@@ -68,6 +73,18 @@ OUTPUT_FILES = (
     "profiles.parquet",
     "profiles_phase.parquet",
 )
+
+
+def observer_files(output: Mapping[str, Any]) -> tuple[str, ...]:
+    """The tables a run writes besides :data:`OUTPUT_FILES` for the ``[output]`` table
+    ``output`` (a config's, as a dict): ``velocities.parquet`` with ``velocity_histograms``,
+    ``fields.parquet`` and ``fields_phase.parquet`` with ``fields``."""
+    files: tuple[str, ...] = ()
+    if output.get("velocity_histograms"):
+        files += ("velocities.parquet",)
+    if output.get("fields") is not None:
+        files += ("fields.parquet", "fields_phase.parquet")
+    return files
 
 
 def check_output_dir(out_dir: str | Path, *, force: bool = False) -> Path:
@@ -196,6 +213,12 @@ def _write_files(result: Result, out: Path) -> None:
     result.timeseries.to_parquet(out / "timeseries.parquet", index=False)
     result.profiles.to_parquet(out / "profiles.parquet", index=False)
     result.profiles_phase.to_parquet(out / "profiles_phase.parquet", index=False)
+    if result.velocities is not None:
+        result.velocities.to_parquet(out / "velocities.parquet", index=False)
+    if result.fields is not None:
+        result.fields.to_parquet(out / "fields.parquet", index=False)
+    if result.fields_phase is not None:
+        result.fields_phase.to_parquet(out / "fields_phase.parquet", index=False)
     lid = None if cfg.boundary.z == "periodic" else cfg.resolved.height
     write_snapshots(out, result.snapshots, diameter=cfg.system.diameter,
                     width=cfg.system.width, lid_height=lid, fmt=cfg.output.snapshot_format,

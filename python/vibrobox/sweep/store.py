@@ -25,7 +25,7 @@ from typing import Any
 
 from vibrobox._version import __version__
 from vibrobox.io.atomic import replace_dir, temp_dir, write_text
-from vibrobox.io.writers import OUTPUT_FILES, json_text, write_result
+from vibrobox.io.writers import OUTPUT_FILES, json_text, observer_files, write_result
 from vibrobox.sweep.spec import SweepPoint
 
 __all__ = ["MANIFEST_FILE", "POINTS", "POINT_FILE", "STATEPOINT_FILE", "SWEEP_FILE",
@@ -145,7 +145,13 @@ def verify_point(point_dir: str | Path) -> PointState:
     status = info.get("status")
     if status not in REQUIRED_FILES:
         return _damaged(f"{POINT_FILE} has an unknown status {status!r}")
-    for name in REQUIRED_FILES[status]:
+    required = REQUIRED_FILES[status]
+    statepoint = parsed.get(STATEPOINT_FILE)
+    if status == "done" and isinstance(statepoint, dict):
+        # The tables of the observers its config asked for.
+        output = statepoint.get("output")
+        required += observer_files(output if isinstance(output, dict) else {})
+    for name in required:
         if name not in files:
             return _damaged(f"{name} is missing from the manifest")
     if status == "done" and not isinstance(parsed.get("summary.json"), dict):
