@@ -7,6 +7,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 from support import ROOT, requires_core, run_cli
 
@@ -24,6 +25,16 @@ BASE = {
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("plots") / "run"
     cfg = vb.Config.from_dict({**BASE, "output": {"frames_per_period": 2}})
+    vb.Simulation(cfg).run(handle_signals=False).write(out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def observed_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A run with velocity histograms and fields (and phase bins)."""
+    out = tmp_path_factory.mktemp("observed") / "run"
+    cfg = vb.Config.from_dict({**BASE, "output": {"velocity_histograms": True,
+                                                  "velocity_bands": 2, "fields": [5, 4]}})
     vb.Simulation(cfg).run(handle_signals=False).write(out)
     return out
 
@@ -63,15 +74,77 @@ def test_out_sets_the_stem(run_dir: Path, tmp_path: Path) -> None:
 
 
 @requires_core
+@pytest.mark.parametrize(("args", "stem"), [
+    (["velocities"], "velocities"),
+    (["velocities", "--band", "1"], "velocities"),
+    (["fields"], "fields"),
+    (["fields", "--phase", "0.5", "--quantity", "temperature"], "fields"),
+])
+def test_velocities_and_fields_write_png_and_pdf(observed_dir: Path, args: list[str],
+                                                 stem: str) -> None:
+    done = run_cli("plot", str(observed_dir), *args)
+    assert done.returncode == 0, done.stderr
+    _assert_png_and_pdf(observed_dir / "plots" / stem)
+
+
+@requires_core
+def test_the_velocity_plot_is_in_units_of_the_spread_with_the_maxwellian(
+        observed_dir: Path) -> None:
+    fig = vp.velocities(observed_dir)
+    left, right = fig.axes
+    assert left.get_yscale() == "log" and right.get_yscale() == "log"
+    assert left.get_xlabel().startswith("c / σ") and right.get_xlabel().startswith("|v| / v_rms")
+    labels = [t.get_text() for t in left.get_legend().get_texts()]
+    assert labels[0] == "Maxwellian"
+    assert any(t.startswith("vx: σ = ") and "kurtosis" in t for t in labels)
+    assert any(t.startswith("vz: σ = ") for t in labels)
+    assert "Sonine a₂ = " in fig._suptitle.get_text()
+    # The Maxwellians drawn are normalised: each integrates to one (the trapezoid rule on the
+    # drawn grid of step 0.02 and 0.01 is exact to 1e-4).
+    for a in (left, right):
+        x, y = (np.asarray(v, dtype=float) for v in a.get_lines()[0].get_data())
+        assert abs(float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x))) - 1.0) < 1e-4
+
+
+@requires_core
+def test_the_fields_plot_is_the_box_to_scale(observed_dir: Path) -> None:
+    fig = vp.fields(observed_dir)
+    ax = fig.axes[0]
+    cfg = vb.load_run(observed_dir, snapshots=False).config
+    assert ax.get_xlim() == (0.0, cfg.system.width)
+    assert ax.get_ylim() == (-cfg.resolved.amplitude, cfg.resolved.height)
+    assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "z [m]"
+    assert [c.get_ylabel() for c in ax.child_axes] == ["number density [1/m²]"]
+    phase = vp.fields(observed_dir, phase=0.25)
+    assert "piston phase 0.250" in phase.axes[0].get_title(loc="left")
+
+
+@requires_core
 @pytest.mark.parametrize(("kind", "words"), [
-    ("velocities", "has no velocity distributions (velocities.parquet)"),
-    ("fields", "has no coarse-grained fields (fields.parquet)"),
+    ("velocities", "this run has no velocity histograms: run it with "
+                   "output.velocity_histograms = true"),
+    ("fields", "this run has no fields: run it with output.fields = [nx, nz]"),
     ("histogram", "plot kind 'histogram': allowed: profiles, series, snapshot, velocities, "
                   "fields"),
 ])
 def test_kinds_without_data_exit_2_with_a_sentence(run_dir: Path, kind: str,
                                                    words: str) -> None:
     done = run_cli("plot", str(run_dir), kind)
+    assert done.returncode == 2
+    assert words in done.stderr
+
+
+@requires_core
+@pytest.mark.parametrize(("args", "words"), [
+    (["velocities", "--band", "7"], "band 7: allowed: 0, 1 (or none for the whole box)"),
+    (["fields", "--quantity", "pressure"], "field quantity 'pressure': allowed: density, vx, "
+                                           "vz, temperature, temperature_xx, temperature_zz"),
+    (["profiles", "--band", "1"], "--band is for the velocities plot"),
+    (["velocities", "--phase", "0.5"], "--phase and --quantity are for the fields plot"),
+])
+def test_bad_velocity_and_field_options_exit_2(observed_dir: Path, args: list[str],
+                                               words: str) -> None:
+    done = run_cli("plot", str(observed_dir), *args)
     assert done.returncode == 2
     assert words in done.stderr
 

@@ -10,6 +10,8 @@ these::
     fig = vp.profiles("runs/bed")                       # density and kinetic energy against z
     fig = vp.series(result)                             # energies against time
     fig = vp.snapshot("runs/bed", frame=-1)             # the last snapshot, to scale
+    fig = vp.velocities("runs/bed", band=None)          # P(v), log scale, Maxwellian overlaid
+    fig = vp.fields("runs/bed", phase=None)             # density map with velocity arrows
     fig = vp.sweep("runs/sweep", x="piston.frequency", y="lid_pressure",
                    hue="system.layers")                 # with error bars from lid_pressure_err
     vp.save(fig, "plots/pressure")                      # plots/pressure.png and .pdf
@@ -36,11 +38,11 @@ if TYPE_CHECKING:
 
     from vibrobox.result import Result
 
-__all__ = ["RUN_KINDS", "PlotError", "profiles", "save", "series", "snapshot", "sweep",
-           "sweep_keys"]
+__all__ = ["RUN_KINDS", "PlotError", "fields", "profiles", "save", "series", "snapshot",
+           "sweep", "sweep_keys", "velocities"]
 
-#: What ``vibrobox plot RUN_DIR KIND`` draws; ``velocities`` and ``fields`` need data that
-#: runs do not record yet.
+#: What ``vibrobox plot RUN_DIR KIND`` draws (``velocities`` and ``fields`` need a run that
+#: recorded them: ``output.velocity_histograms``, ``output.fields``).
 RUN_KINDS: tuple[str, ...] = ("profiles", "series", "snapshot", "velocities", "fields")
 
 
@@ -170,6 +172,250 @@ def snapshot(source: str | Path, frame: int = -1, *, color: str = "speed",
     except MovieError as exc:
         raise PlotError(str(exc)) from None
     return scene.figure
+
+
+def _run_result(source: Result | str | Path) -> tuple[Result, str]:
+    """A Result (a run directory read back without its snapshots) and a name for titles."""
+    if isinstance(source, (str, Path)):
+        from vibrobox.result import load_run
+
+        return load_run(source, snapshots=False), Path(source).name
+    return source, ""
+
+
+def _maxwell_speed(x: np.ndarray, dimensions: int) -> np.ndarray:
+    """The Maxwell distribution of the speed in units of its rms, x = |v| / sqrt(<|v|^2>):
+    2 x exp(-x^2) in 2D, sqrt(54/pi) x^2 exp(-3 x^2 / 2) in 3D."""
+    if dimensions == 3:
+        return np.sqrt(54.0 / np.pi) * x**2 * np.exp(-1.5 * x**2)
+    return 2.0 * x * np.exp(-(x**2))
+
+
+def velocities(source: Result | str | Path, ax: Axes | Sequence[Axes] | None = None, *,
+               band: int | None = None) -> Figure:
+    """The velocity distributions of a run, on a log scale against the velocity in units of
+    its spread, the Maxwellian overlaid: left each component c = v - <v> over its rms
+    sigma = sqrt(<c^2>) (the Gaussian exp(-x^2/2)/sqrt(2 pi)), right the speed |v| over
+    v_rms = sqrt(<|v|^2>) (the d-dimensional Maxwell speed distribution). Densities are scaled
+    by the same unit, so every curve integrates to one; each component's sigma and kurtosis
+    are in the legend and, for the whole box, the summary's a2 with its error in the title.
+
+    Args:
+        source: a :class:`Result` or a run directory recorded with
+            ``output.velocity_histograms``.
+        ax: two axes to draw into.
+        band: None for the whole box, else the height band (0 at the bottom).
+
+    Raises:
+        PlotError: the run has no velocity histograms, or no band ``band``.
+    """
+    result, name = _run_result(source)
+    table = result.velocities
+    if table is None:
+        raise PlotError("this run has no velocity histograms: run it with "
+                        "output.velocity_histograms = true")
+    bands = sorted(int(b) for b in table["band"].unique() if b >= 0)
+    key = -1 if band is None else band
+    if key not in (-1, *bands):
+        raise PlotError(f"band {band!r}: allowed: {', '.join(map(str, bands))} (or none for "
+                        f"the whole box)")
+    rows = table[table["band"] == key]
+    dims = result.config.resolved.dimensions
+    fig, (left, right) = _axes(ax, 2, width=10.0, height=4.4)
+    drawn: list[np.ndarray] = []
+
+    def draw(a: Axes, g: pd.DataFrame, centre: float, unit: float, **style: Any) -> None:
+        keep = g["count"].to_numpy() > 0
+        if unit > 0 and keep.any():
+            y = g["density"].to_numpy()[keep] * unit
+            a.plot((g["v"].to_numpy()[keep] - centre) / unit, y, ms=3, lw=0.8, **style)
+            drawn.append(y)
+
+    x = np.linspace(-8.0, 8.0, 801)
+    left.plot(x, np.exp(-0.5 * x**2) / np.sqrt(2.0 * np.pi), "k--", lw=1.2,
+              label="Maxwellian", zorder=3)
+    styles = {"vx": ("C0", "o"), "vy": ("C2", "^"), "vz": ("C3", "s")}
+    for comp in ("vx", "vy", "vz"):
+        g = rows[rows["component"] == comp]
+        if g.empty:
+            continue
+        sigma = math.sqrt(max(float(g["variance"].iloc[0]), 0.0))
+        colour, marker = styles[comp]
+        draw(left, g, float(g["mean"].iloc[0]), sigma, color=colour, marker=marker,
+             label=f"{comp}: σ = {sigma:.3g} m/s, kurtosis {float(g['kurtosis'].iloc[0]):.2f}")
+    left.set_xlabel("c / σ      (c = v − ⟨v⟩ and σ² = ⟨c²⟩, per component)")
+    left.set_ylabel("σ P(c)")
+    left.set_title("velocity components", fontsize=10)
+    g = rows[rows["component"] == "speed"]
+    rms = math.sqrt(max(float(g["variance"].iloc[0]) + float(g["mean"].iloc[0]) ** 2, 0.0))
+    xs = np.linspace(0.0, 8.0, 801)
+    right.plot(xs, _maxwell_speed(xs, dims), "k--", lw=1.2, label=f"Maxwellian ({dims}D)",
+               zorder=3)
+    draw(right, g, 0.0, rms, color="C1", marker="o", label=f"|v|: v_rms = {rms:.3g} m/s")
+    right.set_xlabel("|v| / v_rms      (v_rms² = ⟨|v|²⟩)")
+    right.set_ylabel("v_rms P(|v|)")
+    right.set_title("speed", fontsize=10)
+    values = np.concatenate(drawn) if drawn else np.array([1e-3, 1.0])
+    bottom, top = 0.3 * float(values.min()), 3.0 * float(values.max())
+    extent = [float(np.abs(line.get_xdata()).max()) for a in (left, right)
+              for line in a.get_lines()[1:]] or [5.0]
+    for a in (left, right):
+        a.set_yscale("log")
+        a.set_ylim(bottom, top)
+        a.grid(alpha=0.3, which="major")
+        a.legend(fontsize=8, loc="upper left" if a is left else "upper right")
+    reach = min(max(extent) * 1.05, 8.0)
+    left.set_xlim(-reach, reach)
+    right.set_xlim(0.0, reach)
+    first = rows.iloc[0]
+    where = ("whole box" if key == -1 else
+             f"band {key}: {_mm(float(first['z_min']))} ≤ z < {_mm(float(first['z_max']))}")
+    outside = int(rows["outside"].max())
+    parts = [p for p in (name, where) if p]
+    if key == -1 and "sonine_a2" in result.summary:
+        a2, a2_err = result.summary["sonine_a2"], result.summary.get("sonine_a2_err")
+        err = (f" ± {a2_err:.2g}" if isinstance(a2_err, float) and math.isfinite(a2_err)
+               else "")
+        parts.append(f"Sonine a₂ = {a2:.3g}{err}")
+    parts.append(f"{int(first['samples']):,} particle-samples"
+                 + (f", {outside:,} outside the bins" if outside else ""))
+    fig.suptitle(" — ".join(parts), fontsize=10)
+    return fig
+
+
+def _superscript(n: int) -> str:
+    return str(n).translate(str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹"))
+
+
+def _mm(z: float) -> str:
+    """A height in mm, with a true minus sign."""
+    return f"{z * 1e3:.3g} mm".replace("-", "−")
+
+
+def fields(source: Result | str | Path, ax: Axes | None = None, *,
+           phase: float | None = None, quantity: str = "density") -> Figure:
+    """A run's coarse-grained fields over the box (x across, z up, to scale): a map of
+    ``quantity`` (the number density by default, or ``temperature``, ``vx``, ...) with the
+    mean velocity as arrows, the piston and the lid marked. In 3D the fields are averages
+    over y.
+
+    Arrows (and the map of any quantity but the density) are drawn where a cell's values are
+    more than a few grains': in the cells that held at least 100 particle-samples over the
+    measurement (the time average; the title gives the arrows' typical standard error, so that
+    noise reads as noise) or 30 at that phase; the others are left blank. The time average
+    marks the piston's stroke; a phase draws the piston at its height then (from the time
+    series).
+
+    Args:
+        source: a :class:`Result` or a run directory recorded with ``output.fields``.
+        phase: None for the time average, else the piston phase in [0, 1) (the nearest phase
+            bin is drawn).
+        quantity: the column mapped in colour.
+
+    Raises:
+        PlotError: the run has no fields, no phase bins, or no column ``quantity``.
+    """
+    result, name = _run_result(source)
+    grid = result.config.output.fields
+    if result.fields is None or grid is None:
+        raise PlotError("this run has no fields: run it with output.fields = [nx, nz]")
+    cfg = result.config
+    r = cfg.resolved
+    nx, nz = grid
+    z_lo = -r.amplitude if cfg.boundary.z == "piston-lid" else 0.0
+    width, top = cfg.system.width, r.height
+    depth = r.depth if r.dimensions == 3 and r.depth is not None else 1.0
+    volume = width / nx * (top - z_lo) / nz * depth
+    table = result.fields
+    piston: float | None = None
+    ts = result.timeseries
+    measured = ts[ts["measuring"]]
+    samples_in = len(measured)
+    if phase is None:
+        title = "time-averaged"
+        # A near-empty cell's mean velocity is a few grains': 100 particle-samples at least.
+        least = 100
+        shown = table["density"].to_numpy() * volume * samples_in >= least
+        errors = np.hypot(table["vx_err"].to_numpy(), table["vz_err"].to_numpy())[shown]
+        typical = float(np.nanmedian(errors)) if np.isfinite(errors).any() else math.nan
+        why = ("arrows: mean velocity in the cells that held 100 particle-samples or more; "
+               f"its standard error there is typically {typical:.2g} m/s")
+    else:
+        fp = result.fields_phase
+        if fp is None or fp.empty:
+            raise PlotError("this run has no phase-resolved fields (it had no phase bins)")
+        phases = np.unique(fp["phase"].to_numpy())
+        dist = np.abs(((phases - float(phase)) + 0.5) % 1.0 - 0.5)
+        chosen = float(phases[int(np.argmin(dist))])
+        table = fp[fp["phase"] == chosen]
+        title = f"piston phase {chosen:.3f}"
+        bins = len(phases)
+        at = ((measured["piston_phase"].to_numpy() * bins + 0.5).astype(int) % bins
+              == int(round(chosen * bins)) % bins)
+        samples = samples_in = int(at.sum())
+        if r.has_piston and samples:
+            piston = float(np.mean(measured["piston_z"].to_numpy()[at]))
+        least = 30
+        shown = table["density"].to_numpy() * volume * samples >= least
+        why = "arrows: mean velocity where the cell held 30 particle-samples or more"
+    allowed = [c for c in table.columns if c not in ("x", "z", "phase")
+               and not c.endswith("_err")]
+    if quantity not in allowed:
+        raise PlotError(f"field quantity {quantity!r}: allowed: {', '.join(allowed)}")
+    aspect = (top - z_lo) / width
+    fig, (a,) = _axes(ax, 1, width=10.0, height=min(max(8.4 * aspect + 1.2, 2.6), 9.0))
+    values = table[quantity].to_numpy().copy()
+    if quantity != "density":
+        # A velocity or temperature of a near-empty cell is a few grains': left blank.
+        values[table["density"].to_numpy() * volume * samples_in < least] = np.nan
+    values = values.reshape(nz, nx)
+    signed = quantity in ("vx", "vy", "vz")
+    unit = {"density": "1/m³" if r.dimensions == 3 else "1/m²", "vx": "m/s", "vy": "m/s",
+            "vz": "m/s"}.get(quantity, "J")
+    if unit == "J" and np.isfinite(values).any() and np.nanmax(np.abs(values)) > 0:
+        power = int(math.floor(math.log10(float(np.nanmax(np.abs(values))))))
+        values = values / 10.0**power
+        unit = f"10{_superscript(power)} J"
+    limit = float(np.nanmax(np.abs(values))) if signed and np.isfinite(values).any() else None
+    mesh = a.pcolormesh(np.linspace(0.0, width, nx + 1), np.linspace(z_lo, top, nz + 1),
+                        np.ma.masked_invalid(values), cmap="RdBu_r" if signed else "viridis",
+                        shading="flat", vmin=-limit if limit else (0.0 if quantity == "density"
+                                                                    else None), vmax=limit)
+    names = {"density": "number density", "temperature": "temperature (motion about u)"}
+    cax = a.inset_axes((1.012, 0.0, 0.018, 1.0))
+    fig.colorbar(mesh, cax=cax,
+                 label=f"{names.get(quantity, quantity.replace('_', ' '))} [{unit}]")
+    x, z = table["x"].to_numpy(), table["z"].to_numpy()
+    u, w = table["vx"].to_numpy(), table["vz"].to_numpy()
+    shown &= np.isfinite(u) & np.isfinite(w)
+    if shown.any():
+        speed = np.hypot(u[shown], w[shown])
+        ref = float(np.percentile(speed, 90)) or float(speed.max()) or 1.0
+        cell = min(width / nx, (top - z_lo) / nz)
+        q = a.quiver(x[shown], z[shown], u[shown], w[shown], color="white",
+                     edgecolor="black", linewidth=0.4, angles="xy", scale_units="xy",
+                     scale=ref / (0.9 * cell), width=0.0025, zorder=3)
+        key_speed = float(f"{ref:.1g}")
+        a.quiverkey(q, 0.97, 1.03, key_speed, f"{key_speed:g} m/s", labelpos="W",
+                    coordinates="axes", fontproperties={"size": 8})
+    if piston is not None:
+        a.axhspan(z_lo, piston, color="0.55", zorder=2, label="piston")
+    elif r.has_piston:
+        a.axhspan(z_lo, 0.0, facecolor="none", edgecolor="0.6", hatch="//", lw=0.0,
+                  zorder=2, label="piston's stroke")
+        a.axhline(0.0, color="0.6", lw=0.8, zorder=2)
+    if cfg.boundary.z != "periodic":
+        a.axhline(top, color="0.2", lw=2.5, zorder=2, label="lid" if r.has_piston else
+                  "top wall")
+    a.set_xlim(0.0, width)
+    a.set_ylim(z_lo, top)
+    a.set_aspect("equal")
+    a.set_xlabel(label("x"))
+    a.set_ylabel(label("z"))
+    what = f"{nx} × {nz} cells" + (", averaged over y" if r.dimensions == 3 else "")
+    a.set_title(" — ".join(p for p in (name, f"{names.get(quantity, quantity)}, {title}", what)
+                           if p) + f"\n{why}", fontsize=9, loc="left")
+    return fig
 
 
 def sweep_keys(table: pd.DataFrame) -> tuple[list[str], list[str]]:

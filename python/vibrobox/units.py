@@ -35,6 +35,7 @@ COLUMNS: dict[str, str] = {
     "piston_phase": "",
     "phase": "",
     "piston_z": "m",
+    "x": "m",
     "z": "m",
     "kinetic_energy": "J",
     "rotational_energy": "J",

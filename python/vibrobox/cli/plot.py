@@ -1,5 +1,5 @@
-"""``vibrobox plot``: a run's profiles, time series or a snapshot, or a sweep's summary value
-against a parameter, as PNG and PDF."""
+"""``vibrobox plot``: a run's profiles, time series, a snapshot, its velocity distributions or
+its fields, or a sweep's summary value against a parameter, as PNG and PDF."""
 
 from __future__ import annotations
 
@@ -13,10 +13,6 @@ from vibrobox.cli.common import EXIT_USAGE, OUT, fail
 __all__ = ["plot"]
 
 _RUN_KINDS = ("profiles", "series", "snapshot", "velocities", "fields")
-_NOT_YET = {
-    "velocities": "velocity distributions (velocities.parquet)",
-    "fields": "coarse-grained fields (fields.parquet)",
-}
 
 
 def plot(
@@ -56,9 +52,23 @@ def plot(
         str, typer.Option("--color", help="snapshot: colour by speed, species, rotation or "
                                           "id.")
     ] = "speed",
+    band: Annotated[
+        int | None, typer.Option("--band", help="velocities: this height band (0 at the "
+                                               "bottom) instead of the whole box.",
+                                 show_default=False),
+    ] = None,
+    phase: Annotated[
+        float | None, typer.Option("--phase", help="fields: at this piston phase (0 to 1, the "
+                                                  "nearest phase bin) instead of the time "
+                                                  "average.", show_default=False),
+    ] = None,
+    quantity: Annotated[
+        str, typer.Option("--quantity", help="fields: the map's quantity (density, "
+                                             "temperature, vx, ...).")
+    ] = "density",
 ) -> None:
-    """Plot a run (`vibrobox plot RUN_DIR profiles|series|snapshot`) or a sweep
-    (`vibrobox plot SWEEP_DIR --x KEY --y VALUE [--hue KEY]`), writing PNG and PDF with
+    """Plot a run (`vibrobox plot RUN_DIR profiles|series|snapshot|velocities|fields`) or a
+    sweep (`vibrobox plot SWEEP_DIR --x KEY --y VALUE [--hue KEY]`), writing PNG and PDF with
     labelled axes and units.
 
     The same plots are functions of vibrobox.plots. Exit codes: 0 written, 2 a bad key, kind
@@ -87,16 +97,20 @@ def plot(
                                       f"nor a sweep directory (results.parquet)")
             if kind not in _RUN_KINDS:
                 raise plots.PlotError(f"plot kind {kind!r}: allowed: {', '.join(_RUN_KINDS)}")
-            if kind in _NOT_YET:
-                raise plots.PlotError(f"the run in '{target}' has no {_NOT_YET[kind]}: this "
-                                      f"vibrobox does not record them yet, so there is no "
-                                      f"'{kind}' plot to draw")
             if x is not None or y is not None or hue is not None:
                 raise plots.PlotError("--x, --y and --hue are for a sweep directory")
+            if band is not None and kind != "velocities":
+                raise plots.PlotError("--band is for the velocities plot")
+            if (phase is not None or quantity != "density") and kind != "fields":
+                raise plots.PlotError("--phase and --quantity are for the fields plot")
             if kind == "profiles":
                 fig = plots.profiles(target)
             elif kind == "series":
                 fig = plots.series(target)
+            elif kind == "velocities":
+                fig = plots.velocities(target, band=band)
+            elif kind == "fields":
+                fig = plots.fields(target, phase=phase, quantity=quantity)
             else:
                 fig = plots.snapshot(target, frame, color=color)
             stem = out or target / "plots" / kind
