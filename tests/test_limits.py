@@ -22,6 +22,7 @@ BASE: dict[str, Any] = {"system": {"particles": 200}, "run": {"measure_periods":
 SECONDS: dict[str, Any] = {"system": {"particles": 200},
                            "run": {"warmup_seconds": 1.0, "measure_seconds": 2.0,
                                    "sample_interval": 0.01}}
+OBSERVED: dict[str, Any] = {**BASE, "output": {"velocity_histograms": True}}
 BIG_BOX: dict[str, Any] = {"system": {"particles": 200, "width": 1000.0},
                            "boundary": {"height": 1000.0}, "run": {"measure_periods": 400}}
 
@@ -76,6 +77,8 @@ SHARED = [
     ("watchdog_events", "watchdog_events", "run.watchdog_events", True, BASE, {}),
     ("watchdog_seconds", "watchdog_seconds", "run.watchdog_seconds", False, BASE, {}),
     ("profile_bins", "profile_bins", "output.profile_bins", True, BASE, {}),
+    ("velocity_bands", "velocity_bands", "output.velocity_bands", True, OBSERVED, {}),
+    ("velocity_bins", "velocity_bins", "output.velocity_bins", True, OBSERVED, {}),
 ]
 CASES = [(field, name, key, integer, base, extra, end, value)
          for field, name, key, integer, base, extra in SHARED
@@ -99,6 +102,19 @@ def test_the_constant_law_bound() -> None:
     for v in around(1.0, False) + around(0.0, False):
         assert python_accepts(base, "collisions.restitution", v) == \
             engine_accepts(base, "pair_law.restitution", v), v
+
+
+def test_the_fields_bounds_are_the_same_on_both_sides() -> None:
+    """Each number of cells within the engine's fields bound; the cells times (blocks + phase
+    bins + 1) within field_sums (BASE: 20 blocks, 32 phase bins, so 37 735 cells is the most)."""
+    top = int(_core.limits()["fields"]["max"])
+    most = int(_core.limits()["field_sums"]["max"]) // (20 + 32 + 1)
+    for grid in ([0, 4], [1, 1], [top, 1], [top + 1, 1], [1, top + 1], [most, 1],
+                 [most + 1, 1], [4], [2, 2, 2]):
+        assert python_accepts(BASE, "output.fields", grid) == \
+            engine_accepts(BASE, "fields", grid), grid
+    assert python_accepts(BASE, "output.fields", [most, 1])
+    assert not python_accepts(BASE, "output.fields", [most + 1, 1])
 
 
 def test_the_samples_per_period_bound() -> None:
@@ -161,8 +177,11 @@ def test_the_schema_takes_its_bounds_from_the_engine() -> None:
                     out[attr] = getattr(m, attr)
         return out
 
+    # output.fields is a list (resolve checks its entries against the engine's fields bound,
+    # and the cells against field_sums: test_the_fields_bounds_are_the_same_on_both_sides).
     user_to_engine = {v: k for k, v in ENGINE_KEYS.items() if k in _core.limits()
-                      and k not in ("samples", "area_fraction", "phase_bins")}
+                      and k not in ("samples", "area_fraction", "phase_bins", "fields",
+                                    "field_sums")}
     checked = 0
     for path, model in TABLES.items():
         for name in model.model_fields:

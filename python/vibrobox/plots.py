@@ -256,7 +256,8 @@ def velocities(source: Result | str | Path, ax: Axes | Sequence[Axes] | None = N
     right.set_ylabel("v_rms P(|v|)")
     right.set_title("speed", fontsize=10)
     values = np.concatenate(drawn) if drawn else np.array([1e-3, 1.0])
-    bottom, top = 0.3 * float(values.min()), 3.0 * float(values.max())
+    # Room above the peak for the legends.
+    bottom, top = 0.3 * float(values.min()), 30.0 * float(values.max())
     extent = [float(np.abs(line.get_xdata()).max()) for a in (left, right)
               for line in a.get_lines()[1:]] or [5.0]
     for a in (left, right):

@@ -446,7 +446,8 @@ def _summary_table(summary: dict[str, Any], dimensions: int = 2) -> Table:
     for key in mean_names():
         if key in summary:
             err = summary.get(f"{key}_err")
-            table.add_row(escape(f"{key} [{unit_in(key, dimensions)}]"), f"{summary[key]:.5g}",
+            unit = unit_in(key, dimensions)
+            table.add_row(escape(f"{key} [{unit}]" if unit else key), f"{summary[key]:.5g}",
                           f"{err:.2g}" if isinstance(err, (int, float)) else "")
     for key in count_names() + value_names():
         if key in summary:
