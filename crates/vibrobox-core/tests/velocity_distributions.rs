@@ -124,9 +124,10 @@ fn bed() -> EngineConfig {
 
 /// An observation, not a theorem about beds: a vibrated inelastic bed is far from one
 /// Maxwellian. Its temperature varies with height and with the piston's phase, and pooled over
-/// the window its velocities are a mixture of Maxwellians of different widths, whose kurtosis is
-/// at least 3 (with equality only for a single width); the bed measured here gives about 5 (vx)
-/// and 7 (vz) with errors below 0.1, so "above 3 by more than 5 errors" is robust.
+/// the window its horizontal velocities are a mixture of zero-mean Gaussians of different
+/// widths σ, whose kurtosis 3⟨σ⁴⟩/⟨σ²⟩² is at least 3 (vz also carries the bed's bulk motion);
+/// the bed measured here gives about 5 (vx) and 7 (vz) with errors below 0.1, so "above 3 by
+/// more than 5 errors" is robust.
 #[test]
 fn a_vibrated_inelastic_bed_has_fat_tails() {
     let e = run(bed());
