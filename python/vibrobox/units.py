@@ -29,7 +29,8 @@ DERIVED: dict[str, str] = {
     "gamma": "",
 }
 
-#: The columns of timeseries.parquet and profiles.parquet.
+#: The columns of timeseries.parquet and profiles.parquet, and the cell centres (x, z) of
+#: fields.parquet.
 COLUMNS: dict[str, str] = {
     "time": "s",
     "piston_phase": "",
