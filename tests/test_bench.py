@@ -52,8 +52,9 @@ def test_every_case_is_run_with_every_figure(report: dict[str, Any]) -> None:
         assert case["collisions_per_second"] > 0 and case["simulated_seconds_per_cpu_second"] > 0
         heap = case["heap_bytes"]
         assert set(heap) == {"particles", "stamps", "slots", "grid", "calendar", "measurement",
-                             "frames"}
-        per_particle = sum(v for k, v in heap.items() if k not in ("measurement", "frames"))
+                             "observers", "frames"}
+        per_particle = sum(v for k, v in heap.items()
+                           if k not in ("measurement", "observers", "frames"))
         assert case["bytes_per_particle"] == pytest.approx(per_particle / case["particles"])
     gas = {c["name"]: c for c in report["cases"]}
     # No pistons or lids in the periodic gases; the beds collide with both.

@@ -200,7 +200,8 @@ def run_case(case: BenchCase, quick: bool = False) -> dict[str, Any]:
     simulated = sim.time - t0
     particles = cfg.resolved.particles
     heap = sim.heap_bytes()
-    per_particle = sum(v for k, v in heap.items() if k not in ("measurement", "frames"))
+    per_particle = sum(v for k, v in heap.items()
+                       if k not in ("measurement", "observers", "frames"))
     shares = {name: delta[counter] / events if events else 0.0 for name, counter in EVENT_KINDS}
     shares["other"] = max(0.0, 1.0 - sum(shares.values()))
 

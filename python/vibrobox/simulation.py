@@ -26,7 +26,15 @@ from vibrobox.config.engine_keys import engine_config_error
 from vibrobox.errors import CheckpointError, EngineError, StallError
 from vibrobox.io.atomic import write_bytes
 from vibrobox.observables import derived_fractions
-from vibrobox.result import Result, profile_frames, py_scalar, snapshot_dict, timeseries_frame
+from vibrobox.result import (
+    Result,
+    field_frame,
+    profile_frames,
+    py_scalar,
+    snapshot_dict,
+    timeseries_frame,
+    velocity_frame,
+)
 
 __all__ = ["CheckpointWarning", "ProgressCallback", "Result", "Simulation"]
 
@@ -69,7 +77,8 @@ def _engine_errors(core: ModuleType) -> Iterator[None]:
     except core.CheckpointError as exc:
         raise CheckpointError(str(exc)) from exc
     except core.StallError as exc:
-        raise StallError(str(exc), time=exc.time, events=exc.events, window=exc.window) from exc
+        raise StallError(str(exc), time=exc.time, events=exc.events, window=exc.window,
+                         contact_time=exc.contact_time) from exc
     except core.InternalError as exc:
         raise EngineError(f"internal engine error: {exc}") from exc
     except core.EngineError as exc:
@@ -143,7 +152,7 @@ class Simulation:
 
     def heap_bytes(self) -> dict[str, int]:
         """Memory held by the engine, by part (``particles``, ``stamps``, ``slots``, ``grid``,
-        ``calendar``, ``measurement``, ``frames``) [bytes]."""
+        ``calendar``, ``measurement``, ``observers``, ``frames``) [bytes]."""
         with _engine_errors(self._core):
             return {k: int(v) for k, v in self._engine.heap_bytes().items()}
 
@@ -454,6 +463,8 @@ class Simulation:
             timeseries = timeseries_frame(self._engine.timeseries())
             profiles, profiles_phase = profile_frames(self._engine.profiles())
             snapshots = [snapshot_dict(s) for s in self._engine.snapshots()]
+            velocities = self._engine.velocities()
+            fields, fields_phase = self._engine.fields(), self._engine.fields_phase()
             counters = {k: int(v) for k, v in self._engine.counters().items()}
         wall = self._wall_seconds
         summary.update(derived_fractions(summary))
@@ -467,6 +478,9 @@ class Simulation:
         )
         return Result(config=self.config, summary=summary, timeseries=timeseries,
                       profiles=profiles, profiles_phase=profiles_phase, snapshots=snapshots,
+                      velocities=None if velocities is None else velocity_frame(velocities),
+                      fields=None if fields is None else field_frame(fields),
+                      fields_phase=None if fields_phase is None else field_frame(fields_phase),
                       counters=counters)
 
 

@@ -29,12 +29,14 @@ DERIVED: dict[str, str] = {
     "gamma": "",
 }
 
-#: The columns of timeseries.parquet and profiles.parquet.
+#: The columns of timeseries.parquet and profiles.parquet, and the cell centres (x, z) of
+#: fields.parquet.
 COLUMNS: dict[str, str] = {
     "time": "s",
     "piston_phase": "",
     "phase": "",
     "piston_z": "m",
+    "x": "m",
     "z": "m",
     "kinetic_energy": "J",
     "rotational_energy": "J",

@@ -1,6 +1,7 @@
 //! What the engine's allocations hold, part by part: the per-particle state, the cell grid, the
-//! calendar, the measurement and the snapshots. `vibrobox bench` divides the per-particle parts
-//! by N (bytes per particle); the measurement and the snapshots grow with the run instead.
+//! calendar, the measurement, the optional observers and the snapshots. `vibrobox bench`
+//! divides the per-particle parts by N (bytes per particle); the measurement, the observers and
+//! the snapshots are sized by the config and the run instead.
 
 use super::{Disk, Engine, Slot};
 use crate::calendar::Calendar;
@@ -21,6 +22,8 @@ pub struct HeapBytes {
     pub calendar: usize,
     /// Block sums, profiles and the time series (grows with the number of samples).
     pub measurement: usize,
+    /// The velocity histograms and coarse-grained fields, when the config asks for them.
+    pub observers: usize,
     /// Recorded snapshots.
     pub frames: usize,
 }
@@ -33,11 +36,11 @@ impl HeapBytes {
 
     /// Everything.
     pub fn total(&self) -> usize {
-        self.per_particle_parts() + self.measurement + self.frames
+        self.per_particle_parts() + self.measurement + self.observers + self.frames
     }
 
     /// The parts by name, in a fixed order (for the binding and reports).
-    pub fn parts(&self) -> [(&'static str, usize); 7] {
+    pub fn parts(&self) -> [(&'static str, usize); 8] {
         [
             ("particles", self.particles),
             ("stamps", self.stamps),
@@ -45,6 +48,7 @@ impl HeapBytes {
             ("grid", self.grid),
             ("calendar", self.calendar),
             ("measurement", self.measurement),
+            ("observers", self.observers),
             ("frames", self.frames),
         ]
     }
@@ -60,6 +64,8 @@ impl<C: Calendar> Engine<C> {
             grid: self.grid.memory_bytes(),
             calendar: self.calendar.memory_bytes(),
             measurement: self.measure.memory_bytes(),
+            observers: self.velocities.as_ref().map_or(0, |h| h.memory_bytes())
+                + self.coarse_fields.as_ref().map_or(0, |f| f.memory_bytes()),
             // Five columns of f64 per particle (x, z, vx, vz, omega).
             frames: self.frames.iter().map(|f| f.x.capacity() * 5 * size_of::<f64>()).sum(),
         }
