@@ -28,6 +28,7 @@ use crate::calendar::Calendar;
 use crate::config::EngineConfig;
 use crate::engine::{Engine, Slot, WallEvent, NO_PARTNER};
 use crate::error::{Error, Result};
+use crate::vector::Vector;
 use sha2::{Digest, Sha256};
 
 /// First bytes of every checkpoint.
@@ -35,8 +36,8 @@ pub const MAGIC: &[u8; 16] = b"vibrobox-ckpt\0\0\0";
 /// Format of the header and payload; bumped whenever either changes (2: checksum, state struct;
 /// 3: the cell grid's wraps along y; 4: the velocity histograms and coarse-grained fields; 5:
 /// dilute boxes get cells taller than a diameter, so the same config has another grid, whose
-/// lists an older checkpoint does not hold).
-pub const FORMAT: u32 = 5;
+/// lists an older checkpoint does not hold; 6: 3D, snapshot frames with y, vy and the ω vector).
+pub const FORMAT: u32 = 6;
 /// The version of vibrobox-core, which must match to read a checkpoint.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Bytes of the SHA-256 digest at the end.
@@ -51,14 +52,17 @@ pub mod raw {
     use crate::engine::{Counters, Disk};
     use crate::fields::Fields;
     use crate::observe::{Frame, Measurement};
+    use crate::vec2::Vec2;
     use crate::velocities::VelocityHistograms;
     use serde::{Deserialize, Serialize};
 
     /// What a checkpoint stores: everything that evolves, nothing that follows from the config.
+    /// The config comes first, so that [`dimensions`] can read it before the rest.
     #[derive(Clone, Debug, Serialize, Deserialize)]
-    pub struct State {
+    #[serde(bound = "")]
+    pub struct State<V: Vector = Vec2> {
         pub config_json: String,
-        pub disks: Vec<Disk>,
+        pub disks: Vec<Disk<V>>,
         pub stamp: Vec<u64>,
         pub last_collision: Vec<f64>,
         pub slots: Vec<Slot>,
@@ -78,7 +82,7 @@ pub mod raw {
     }
 
     /// Header + payload + checksum around an encoded state.
-    pub fn encode(state: &State) -> Result<Vec<u8>> {
+    pub fn encode<V: Vector>(state: &State<V>) -> Result<Vec<u8>> {
         let payload = postcard::to_stdvec(state).map_err(|e| Error::Checkpoint(format!("cannot encode the state: {e}")))?;
         let mut out = Vec::with_capacity(payload.len() + 96);
         out.extend_from_slice(MAGIC);
@@ -92,9 +96,8 @@ pub mod raw {
         Ok(out)
     }
 
-    /// The state inside checkpoint bytes, after the header and checksum checks and before any
-    /// structural validation.
-    pub fn decode(bytes: &[u8]) -> Result<State> {
+    /// The payload of checkpoint bytes, after the header and checksum checks.
+    fn payload(bytes: &[u8]) -> Result<&[u8]> {
         let refuse = |why: String| Err(Error::Checkpoint(why));
         if bytes.len() < 24 || &bytes[..16] != MAGIC {
             return refuse("not a vibrobox checkpoint (wrong magic bytes)".into());
@@ -127,7 +130,24 @@ pub mod raw {
         if size != payload.len() as u64 {
             return refuse(format!("payload of {} bytes, the header says {size}", payload.len()));
         }
-        let (state, tail): (State, &[u8]) =
+        Ok(payload)
+    }
+
+    /// The dimension (2 or 3) of the run a checkpoint holds, read from its config after the
+    /// header and checksum checks: which engine can continue it.
+    pub fn dimensions(bytes: &[u8]) -> Result<u8> {
+        let (config_json, _): (String, &[u8]) =
+            postcard::take_from_bytes(payload(bytes)?).map_err(|e| Error::Checkpoint(format!("damaged state: {e}")))?;
+        let cfg: EngineConfig = serde_json::from_str(&config_json).map_err(|e| Error::Checkpoint(format!("config: {e}")))?;
+        Ok(cfg.dimensions)
+    }
+
+    /// The state inside checkpoint bytes, after the header and checksum checks and before any
+    /// structural validation.
+    pub fn decode<V: Vector>(bytes: &[u8]) -> Result<State<V>> {
+        let refuse = |why: String| Err(Error::Checkpoint(why));
+        let payload = payload(bytes)?;
+        let (state, tail): (State<V>, &[u8]) =
             postcard::take_from_bytes(payload).map_err(|e| Error::Checkpoint(format!("damaged state: {e}")))?;
         if !tail.is_empty() {
             return refuse(format!("damaged state: {} unexpected trailing bytes", tail.len()));
@@ -136,13 +156,13 @@ pub mod raw {
     }
 }
 
-impl<C: Calendar> Engine<C> {
+impl<C: Calendar, V: Vector> Engine<C, V> {
     /// The persistent state as checkpoint bytes.
     pub fn save_checkpoint(&self) -> Result<Vec<u8>> {
         raw::encode(&self.state())
     }
 
-    fn state(&self) -> raw::State {
+    fn state(&self) -> raw::State<V> {
         raw::State {
             config_json: serde_json::to_string(&self.cfg).map_err(|e| e.to_string()).expect("the config serialises"),
             disks: self.disks.clone(),
@@ -172,10 +192,13 @@ impl<C: Calendar> Engine<C> {
         Self::from_state(state)
     }
 
-    fn from_state(s: raw::State) -> Result<Self> {
+    fn from_state(s: raw::State<V>) -> Result<Self> {
         let refuse = |why: String| Err(Error::Checkpoint(why));
         let cfg: EngineConfig = serde_json::from_str(&s.config_json).map_err(|e| Error::Checkpoint(format!("config: {e}")))?;
         cfg.validate().map_err(|e| Error::Checkpoint(format!("config: {e}")))?;
+        if cfg.dimensions as usize != V::DIM {
+            return refuse(format!("a {}D run, this engine is {}D", cfg.dimensions, V::DIM));
+        }
         let mut e = Self::skeleton(cfg);
         let n = e.n;
         for (name, len) in
@@ -190,7 +213,8 @@ impl<C: Calendar> Engine<C> {
             return refuse(format!("clock t = {now} s is not a finite time ≥ 0"));
         }
         for (i, d) in s.disks.iter().enumerate() {
-            if ![d.pos.x, d.pos.z, d.vel.x, d.vel.z, d.t, d.omega].iter().all(|v| v.is_finite()) {
+            let axes = (0..V::DIM).flat_map(|k| [d.pos.axis(k), d.vel.axis(k)]);
+            if !axes.chain(V::spin_components(d.omega)).chain([d.t]).all(|v| v.is_finite()) {
                 return refuse(format!("disk {i}: non-finite state {d:?}"));
             }
             if d.t < 0.0 || d.t > now {
@@ -232,8 +256,11 @@ impl<C: Calendar> Engine<C> {
                 e.snapshot_times.len()
             ));
         }
+        // y and vy exist in 3D only; ω has one component per disk in 2D, three in 3D.
+        let (n_y, n_omega) = if V::DIM == 3 { (n, 3 * n) } else { (0, n) };
         for (k, f) in s.frames.iter().enumerate() {
-            if [f.x.len(), f.z.len(), f.vx.len(), f.vz.len(), f.omega.len()].iter().any(|&l| l != n) {
+            let lengths = [(f.x.len(), n), (f.z.len(), n), (f.vx.len(), n), (f.vz.len(), n), (f.y.len(), n_y), (f.vy.len(), n_y), (f.omega.len(), n_omega)];
+            if lengths.iter().any(|&(got, want)| got != want) {
                 return refuse(format!("snapshot frame {k} does not hold {n} disks"));
             }
         }
@@ -264,7 +291,7 @@ impl<C: Calendar> Engine<C> {
 
 /// A slot read from outside: times not NaN and not before the clock, a partner that is another
 /// disk with a stamp it has had, a wall that exists in this box, a crossing direction.
-fn check_slot<C: Calendar>(e: &Engine<C>, i: usize, s: &Slot, stamp: &[u64], now: f64) -> std::result::Result<(), String> {
+fn check_slot<C: Calendar, V: Vector>(e: &Engine<C, V>, i: usize, s: &Slot, stamp: &[u64], now: f64) -> std::result::Result<(), String> {
     for (name, t) in [("pair", s.pair_time), ("wall", s.wall_time), ("cell", s.cell_time)] {
         if t.is_nan() || t < now {
             return Err(format!("{name} event at {t} s, the clock is at {now} s"));
@@ -290,7 +317,9 @@ fn check_slot<C: Calendar>(e: &Engine<C>, i: usize, s: &Slot, stamp: &[u64], now
     if !wall_ok {
         return Err(format!("wall event {:?} at {} s does not exist in this box", s.wall, s.wall_time));
     }
-    if s.cell_time.is_finite() && ![-2, -1, 1, 2].contains(&s.cell_dir) {
+    // ±1 along x, ±2 along z, ±3 along y (3D only).
+    let y_ok = V::DIM == 3 && s.cell_dir.abs() == 3;
+    if s.cell_time.is_finite() && ![-2, -1, 1, 2].contains(&s.cell_dir) && !y_ok {
         return Err(format!("cell crossing in direction {}", s.cell_dir));
     }
     Ok(())

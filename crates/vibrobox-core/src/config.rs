@@ -41,9 +41,6 @@ pub enum Neighbours {
 ///   `width` × `depth` across, periodic in x and y, z up). Omitted from the JSON when 2.
 /// - `depth`: L_y [m], the box's extent along y in 3D (required, > 0 and at least 3 diameters);
 ///   in 2D it must be absent or 0 (the default; omitted from the JSON when 0).
-///
-/// This build of the engine validates both fields and runs 2D only: `dimensions = 3` is refused
-/// with a config error naming the field until the 3D engine lands.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EngineConfig {
@@ -142,6 +139,10 @@ pub struct EngineConfig {
 /// position and the lid), exclusive: the initial placement needs room (random close packing of
 /// disks is about 0.82). The Python config checks the same bound.
 pub const MAX_AREA_FRACTION: f64 = 0.8;
+/// The same bound for the spheres of a 3D box, N (π/6) d³ / (L_x L_y (h + A)): below the simple
+/// cubic lattice's π/6 ≈ 0.524 and far below random close packing (about 0.64), so the initial
+/// placement always finds room.
+pub const MAX_VOLUME_FRACTION: f64 = 0.5;
 
 /// The most disks a config may ask for.
 pub const MAX_PARTICLES: usize = 200_000_000;
@@ -210,6 +211,7 @@ pub const LIMITS: &[Limit] = &[
     limit("fields", 1.0, true, 100_000.0, true, ""),
     limit("field_sums", 0.0, true, MAX_FIELD_SUMS as f64, true, ""),
     limit("area_fraction", 0.0, false, MAX_AREA_FRACTION, false, ""),
+    limit("volume_fraction", 0.0, false, MAX_VOLUME_FRACTION, false, ""),
 ];
 
 fn two() -> u8 {
@@ -449,7 +451,6 @@ impl EngineConfig {
                 if self.depth < 3.0 * self.diameter {
                     return Err(Error::config("depth", self.depth, "must be at least 3 diameters"));
                 }
-                return Err(Error::config("dimensions", 3, "2 (this build of the engine runs 2D only; the 3D engine is not in it yet)"));
             }
             d => return Err(Error::config("dimensions", d, "must be 2 or 3")),
         }
@@ -547,8 +548,20 @@ impl EngineConfig {
         if let Some(t) = self.snapshot_times.iter().find(|t| !t.is_finite() || **t < 0.0) {
             return Err(Error::config("snapshot_times", t, "snapshot times must be finite and >= 0 s"));
         }
-        // Do the disks fit? Area fraction in the region they may occupy at t = 0.
+        // Do the disks fit? Area (volume) fraction in the region they may occupy at t = 0.
         let span = self.height + if self.boundary == BoundaryZ::PistonLid { self.amplitude } else { 0.0 };
+        if self.dimensions == 3 {
+            let d3 = self.diameter * self.diameter * self.diameter;
+            let phi = self.particles as f64 * std::f64::consts::PI / 6.0 * d3 / (self.width * self.depth * span);
+            if phi.is_nan() || phi >= MAX_VOLUME_FRACTION {
+                return Err(Error::config(
+                    "particles",
+                    self.particles,
+                    &format!("the spheres do not fit: volume fraction {phi:.3} in the box at rest, below {MAX_VOLUME_FRACTION} allowed"),
+                ));
+            }
+            return Ok(());
+        }
         let phi = self.particles as f64 * std::f64::consts::PI * 0.25 * self.diameter * self.diameter / (self.width * span);
         if phi.is_nan() || phi >= MAX_AREA_FRACTION {
             return Err(Error::config(
@@ -586,7 +599,7 @@ mod tests {
         assert_eq!(key(EngineConfig { dimensions: 4, ..c.clone() }), "dimensions");
         assert_eq!(key(EngineConfig { dimensions: 3, ..c.clone() }), "depth");
         assert_eq!(key(EngineConfig { dimensions: 3, depth: 2.0 * c.diameter, ..c.clone() }), "depth");
-        assert_eq!(key(EngineConfig { dimensions: 3, depth: c.width, ..c.clone() }), "dimensions");
+        EngineConfig { dimensions: 3, depth: c.width, ..c.clone() }.validate().unwrap();
         let explicit = json.replacen('{', r#"{"dimensions":2,"depth":0.0,"#, 1);
         assert_eq!(EngineConfig::from_json(&explicit).unwrap(), c);
     }

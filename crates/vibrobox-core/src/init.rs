@@ -4,7 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::vec2::Vec2;
-use crate::vector::Vec3;
+use crate::vector::{Vec3, Vector};
 use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -177,14 +177,43 @@ pub fn random_velocities(n: usize, speed: f64, rng: &mut Xoshiro256PlusPlus) -> 
         .collect()
 }
 
+/// The vector of `V` with components (x, y, z) (y dropped in 2D).
+#[inline]
+pub fn from_axes<V: Vector>(c: [f64; 3]) -> V {
+    let mut v = V::ZERO;
+    *v.axis_mut(0) = c[0];
+    if V::DIM == 3 {
+        *v.axis_mut(1) = c[1];
+    }
+    *v.axis_mut(V::DIM - 1) = c[2];
+    v
+}
+
+/// Initial positions (no overlaps, inside `region`) and velocities (magnitude `speed`, random
+/// directions) of `n` disks (`V` = `Vec2`; `region.depth` is unused) or spheres (`Vec3`).
+pub fn initial_state<V: Vector>(n: usize, diameter: f64, region: Region3, speed: f64, rng: &mut Xoshiro256PlusPlus) -> Result<(Vec<V>, Vec<V>)> {
+    if V::DIM == 3 {
+        let p = place_spheres(n, diameter, region, rng)?;
+        let v = random_velocities3(n, speed, rng);
+        let conv = |a: &[Vec3]| a.iter().map(|q| from_axes([q.x, q.y, q.z])).collect();
+        Ok((conv(&p), conv(&v)))
+    } else {
+        let Region3 { width, z_lo, z_hi, periodic_z, settle_down, .. } = region;
+        let p = place_disks(n, diameter, Region { width, z_lo, z_hi, periodic_z, settle_down }, rng)?;
+        let v = random_velocities(n, speed, rng);
+        let conv = |a: &[Vec2]| a.iter().map(|q| from_axes([q.x, 0.0, q.z])).collect();
+        Ok((conv(&p), conv(&v)))
+    }
+}
+
 /// Removes the mean velocity and rescales so the mean kinetic energy stays ½ m speed²: a box
-/// periodic in both directions then has no drift to mistake for temperature.
-pub fn remove_drift(v: &mut [Vec2], speed: f64) {
+/// periodic in every direction then has no drift to mistake for temperature.
+pub fn remove_drift<V: Vector>(v: &mut [V], speed: f64) {
     if v.len() < 2 {
         return;
     }
     let n = v.len() as f64;
-    let mean = (1.0 / n) * v.iter().fold(Vec2::ZERO, |s, &x| s + x);
+    let mean = v.iter().fold(V::ZERO, |s, &x| s + x).scale(1.0 / n);
     for x in v.iter_mut() {
         *x -= mean;
     }
@@ -192,7 +221,7 @@ pub fn remove_drift(v: &mut [Vec2], speed: f64) {
     if ms > 0.0 {
         let k = speed / ms.sqrt();
         for x in v.iter_mut() {
-            *x = k * *x;
+            *x = x.scale(k);
         }
     }
 }

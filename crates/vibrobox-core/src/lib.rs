@@ -34,8 +34,8 @@ pub mod vector;
 pub mod velocities;
 
 pub use calendar::{Calendar, ReferenceHeap, TournamentTree};
-pub use config::{BoundaryZ, EngineConfig, Limit, Neighbours, LIMITS, MAX_AREA_FRACTION};
-pub use engine::{Counters, Disk, Engine, EventKind, HeapBytes};
+pub use config::{BoundaryZ, EngineConfig, Limit, Neighbours, LIMITS, MAX_AREA_FRACTION, MAX_VOLUME_FRACTION};
+pub use engine::{Counters, Disk, Engine, Engine3d, EventKind, HeapBytes};
 pub use error::{Error, Result};
 pub use fields::{FieldTable, Fields};
 pub use observe::{Frame, Profiles, TimeSeries};

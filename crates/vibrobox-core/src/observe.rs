@@ -14,7 +14,7 @@
 //!   over blocks (leave one block out), which handles ratios such as ΔI = impulse/collisions.
 
 use crate::engine::WallId;
-use crate::vec2::Vec2;
+use crate::vector::Vector;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -160,15 +160,20 @@ pub struct Frame {
     pub time: f64,
     /// Piston height [m].
     pub piston_z: f64,
-    /// Positions x [m] (wrapped into [0, L)).
+    /// Positions x [m] (wrapped into [0, L_x)).
     pub x: Vec<f64>,
+    /// Positions y [m] (wrapped into [0, L_y); 3D only, empty in 2D).
+    pub y: Vec<f64>,
     /// Positions z [m].
     pub z: Vec<f64>,
     /// Velocities x [m/s].
     pub vx: Vec<f64>,
+    /// Velocities y [m/s] (3D only, empty in 2D).
+    pub vy: Vec<f64>,
     /// Velocities z [m/s].
     pub vz: Vec<f64>,
-    /// Angular velocities, counter-clockwise [rad/s].
+    /// Angular velocities [rad/s]: one per disk in 2D (counter-clockwise in the (x, z)
+    /// plane), the three components (ω_x, ω_y, ω_z) per sphere in 3D, particle after particle.
     pub omega: Vec<f64>,
 }
 
@@ -455,9 +460,9 @@ impl Measurement {
     }
 }
 
-/// Kinetic energy of one disk of mass `m` at velocity `v` [J].
+/// Kinetic energy of one disk (or sphere) of mass `m` at velocity `v` [J].
 #[inline]
-pub fn kinetic(m: f64, v: Vec2) -> f64 {
+pub fn kinetic<V: Vector>(m: f64, v: V) -> f64 {
     0.5 * m * v.norm2()
 }
 

@@ -14,7 +14,7 @@
 //!   numerically, so a contact at τ ≈ 0 is never mistaken for the next one.
 
 use crate::piston::Piston;
-use crate::vec2::Vec2;
+use crate::vector::Vector;
 
 /// First τ ≥ 0 at which g(τ) = c0 + c1 τ + c2 τ² reaches zero with g' < 0, or is already ≤ 0
 /// and not opening. `None` when the gap never closes.
@@ -64,10 +64,10 @@ pub fn first_contact(c0: f64, c1: f64, c2: f64) -> Option<f64> {
     }
 }
 
-/// Time until two disks whose centres are `dr` apart (i − j) with relative velocity `dv`
-/// first touch at distance `sigma` [m]. Gravity cancels in the relative motion.
+/// Time until two disks (or spheres) whose centres are `dr` apart (i − j) with relative
+/// velocity `dv` first touch at distance `sigma` [m]. Gravity cancels in the relative motion.
 #[inline(always)]
-pub fn toi_disk_disk(dr: Vec2, dv: Vec2, sigma: f64) -> Option<f64> {
+pub fn toi_disk_disk<V: Vector>(dr: V, dv: V, sigma: f64) -> Option<f64> {
     let b = dr.dot(dv);
     if b >= 0.0 {
         return None; // separating or sliding past: the fast common case
@@ -190,6 +190,7 @@ pub fn toi_disk_cell_z(z: f64, vz: f64, gravity: f64, lo: f64, hi: f64) -> Optio
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::vec2::Vec2;
 
     #[test]
     fn pair_head_on() {

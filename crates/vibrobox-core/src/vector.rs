@@ -75,6 +75,9 @@ pub trait Vector:
     fn spin_norm2(w: Self::Spin) -> f64;
     /// The components of ω (one in 2D, three in 3D), for checks and outputs.
     fn spin_components(w: Self::Spin) -> Vec<f64>;
+    /// Rotational kinetic energy (I/2)|ω|² given I/2 (in 2D written as (I/2) ω ω, the
+    /// engine's original order of operations).
+    fn spin_energy(half_inertia: f64, w: Self::Spin) -> f64;
 
     /// The tangential part of a rough collision of two equal particles at contact (SPEC §2 and
     /// §6): the contact velocity G = g_t − (d/2)(ω_i + ω_j) × n̂ becomes −β G. Updates the
@@ -141,6 +144,10 @@ impl Vector for Vec2 {
     }
     fn spin_components(w: f64) -> Vec<f64> {
         vec![w]
+    }
+    #[inline]
+    fn spin_energy(half_inertia: f64, w: f64) -> f64 {
+        half_inertia * w * w
     }
 
     #[inline]
@@ -276,6 +283,10 @@ impl Vector for Vec3 {
     }
     fn spin_components(w: Vec3) -> Vec<f64> {
         vec![w.x, w.y, w.z]
+    }
+    #[inline]
+    fn spin_energy(half_inertia: f64, w: Vec3) -> f64 {
+        half_inertia * w.dot(w)
     }
 
     #[inline]

@@ -94,7 +94,7 @@ fn damaged_checkpoints_are_refused() {
 /// Decodes a real checkpoint, lets `forge` corrupt its state, re-encodes it with a valid
 /// checksum and asserts the refusal names the problem.
 fn forged(name: &str, good: &[u8], what: &str, expect: &str, forge: impl FnOnce(&mut raw::State)) {
-    let mut s = raw::decode(good).unwrap();
+    let mut s = raw::decode::<vibrobox_core::vec2::Vec2>(good).unwrap();
     forge(&mut s);
     let bytes = raw::encode(&s).unwrap();
     match Engine::<vibrobox_core::TournamentTree>::load_checkpoint(&bytes) {
@@ -113,7 +113,7 @@ fn occupied_cell(s: &raw::State) -> (usize, usize) {
 #[test]
 fn forged_states_with_valid_checksums_are_refused_by_name() {
     for (name, good) in systems() {
-        let n = raw::decode(&good).unwrap().disks.len();
+        let n = raw::decode::<vibrobox_core::vec2::Vec2>(&good).unwrap().disks.len();
         forged(name, &good, "next link out of range", "not a disk index", |s| s.cells.next[0] = 1_000_000);
         forged(name, &good, "head out of range", "not a disk index", |s| {
             let k = s.cells.head.iter().position(|&h| h != u32::MAX).unwrap();

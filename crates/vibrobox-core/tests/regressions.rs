@@ -68,7 +68,7 @@ fn forged_cell_links_used_to_segfault() {
     use vibrobox_core::checkpoint::raw;
     let mut e = Engine::new(EngineConfig::paper_bed(1.0)).unwrap();
     e.advance(0.05, 100_000).unwrap();
-    let mut s = raw::decode(&e.save_checkpoint().unwrap()).unwrap();
+    let mut s = raw::decode::<vibrobox_core::vec2::Vec2>(&e.save_checkpoint().unwrap()).unwrap();
     let n = s.disks.len() as u32;
     for k in 0..s.cells.next.len() {
         s.cells.next[k] = n + 1000 + k as u32;

@@ -168,7 +168,7 @@ fn a_run_continued_from_a_checkpoint_observes_the_same() {
     assert_eq!(format!("{:?}", a.field_phase_table()), format!("{:?}", b.field_phase_table()));
     // A forged state (valid checksum) whose observers do not match its config is refused.
     let refusal = |edit: &dyn Fn(&mut raw::State)| -> String {
-        let mut state = raw::decode(&a.save_checkpoint().unwrap()).unwrap();
+        let mut state = raw::decode::<vibrobox_core::vec2::Vec2>(&a.save_checkpoint().unwrap()).unwrap();
         edit(&mut state);
         match Engine::<vibrobox_core::TournamentTree>::load_checkpoint(&raw::encode(&state).unwrap()) {
             Err(e) => e.to_string(),
@@ -178,7 +178,7 @@ fn a_run_continued_from_a_checkpoint_observes_the_same() {
     assert!(refusal(&|s| s.velocities = None).contains("velocity histograms: present or absent"));
     assert!(refusal(&|s| s.coarse_fields = None).contains("fields: present or absent"));
     let other = Engine::new(EngineConfig { velocity_bins: 20, fields: vec![3, 3], ..bed() }).unwrap();
-    let foreign = raw::decode(&other.save_checkpoint().unwrap()).unwrap();
+    let foreign = raw::decode::<vibrobox_core::vec2::Vec2>(&other.save_checkpoint().unwrap()).unwrap();
     let m = refusal(&|s| s.velocities = foreign.velocities.clone());
     assert!(m.contains("velocity histograms: dimensions, bins or bands differ"), "{m}");
     let m = refusal(&|s| s.coarse_fields = foreign.coarse_fields.clone());

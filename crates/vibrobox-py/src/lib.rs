@@ -2,7 +2,7 @@
 //! mapping, and the GIL released while events run. The ergonomics live in the Python package
 //! (`vibrobox.Simulation`); this layer stays dumb on purpose.
 
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -97,10 +97,42 @@ fn guarded<T>(poisoned: &mut bool, f: impl FnOnce() -> Result<T, Error>) -> PyRe
     }
 }
 
+/// The engine of either dimension: disks (2D) or spheres (3D), as the config says.
+enum AnyEngine {
+    Disks(vibrobox_core::Engine),
+    Spheres(vibrobox_core::Engine3d),
+}
+
+/// `on!(engine, e => expr)`: `expr` with `e` bound to the engine of whichever dimension it is.
+macro_rules! on {
+    ($engine:expr, $e:ident => $body:expr) => {
+        match $engine {
+            AnyEngine::Disks($e) => $body,
+            AnyEngine::Spheres($e) => $body,
+        }
+    };
+}
+
+impl AnyEngine {
+    fn new(cfg: EngineConfig) -> Result<Self, Error> {
+        Ok(match cfg.dimensions {
+            3 => AnyEngine::Spheres(vibrobox_core::Engine3d::with_calendar(cfg)?),
+            _ => AnyEngine::Disks(vibrobox_core::Engine::new(cfg)?),
+        })
+    }
+
+    fn load_checkpoint(data: &[u8]) -> Result<Self, Error> {
+        Ok(match vibrobox_core::checkpoint::raw::dimensions(data)? {
+            3 => AnyEngine::Spheres(vibrobox_core::Engine3d::load_checkpoint(data)?),
+            _ => AnyEngine::Disks(vibrobox_core::Engine::load_checkpoint(data)?),
+        })
+    }
+}
+
 /// The event-driven engine. Construct it from the resolved engine config as JSON.
 #[pyclass(module = "vibrobox._core")]
 struct Engine {
-    inner: vibrobox_core::Engine,
+    inner: AnyEngine,
     poisoned: bool,
 }
 
@@ -112,7 +144,14 @@ fn frame_dict<'py>(py: Python<'py>, f: &Frame) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("z", PyArray1::from_slice(py, &f.z))?;
     d.set_item("vx", PyArray1::from_slice(py, &f.vx))?;
     d.set_item("vz", PyArray1::from_slice(py, &f.vz))?;
-    d.set_item("omega", PyArray1::from_slice(py, &f.omega))?;
+    if !f.y.is_empty() {
+        // 3D: y, vy and the ω vector per sphere, shape (N, 3).
+        d.set_item("y", PyArray1::from_slice(py, &f.y))?;
+        d.set_item("vy", PyArray1::from_slice(py, &f.vy))?;
+        d.set_item("omega", PyArray1::from_slice(py, &f.omega).reshape([f.x.len(), 3])?)?;
+    } else {
+        d.set_item("omega", PyArray1::from_slice(py, &f.omega))?;
+    }
     Ok(d)
 }
 
@@ -132,7 +171,7 @@ impl Engine {
         let inner = guarded(&mut poisoned, || {
             let cfg = EngineConfig::from_json(config_json)?;
             cfg.preflight_memory()?;
-            vibrobox_core::Engine::new(cfg)
+            AnyEngine::new(cfg)
         })?;
         Ok(Engine { inner, poisoned })
     }
@@ -141,25 +180,25 @@ impl Engine {
     /// clock reached `until`. The GIL is released meanwhile.
     fn advance(&mut self, py: Python<'_>, until: f64, max_events: u64) -> PyResult<bool> {
         let Engine { inner, poisoned } = self;
-        py.detach(|| guarded(poisoned, || inner.advance(until, max_events)))
+        py.detach(|| guarded(poisoned, || on!(inner, e => e.advance(until, max_events))))
     }
 
     /// Simulated time [s]; t = 0 is the piston's lowest point.
     #[getter]
     fn time(&self) -> f64 {
-        self.inner.time()
+        on!(&self.inner, e => e.time())
     }
 
     /// End of the measurement, warm-up + measurement [s].
     #[getter]
     fn end_time(&self) -> f64 {
-        self.inner.end_time()
+        on!(&self.inner, e => e.end_time())
     }
 
     /// Event counts since t = 0 (ints), named as in `observables()`, table "counters".
     fn counters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (k, v) in self.inner.counter_values() {
+        for (k, v) in on!(&self.inner, e => e.counter_values()) {
             d.set_item(k, v)?;
         }
         Ok(d)
@@ -169,7 +208,7 @@ impl Engine {
     /// `observables()`, table "summary": counts are ints, everything else float.
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (k, v) in self.inner.summary() {
+        for (k, v) in on!(&self.inner, e => e.summary()) {
             if schema::summary_kind(&k) == Some(schema::Kind::Count) {
                 d.set_item(k, v as u64)?;
             } else {
@@ -181,7 +220,7 @@ impl Engine {
 
     /// Equal-length numpy columns, one row per sample (warm-up included).
     fn timeseries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = self.inner.timeseries();
+        let s = on!(&self.inner, e => e.timeseries());
         let d = PyDict::new(py);
         d.set_item("time", PyArray1::from_slice(py, &s.time))?;
         d.set_item("piston_phase", PyArray1::from_slice(py, &s.piston_phase))?;
@@ -198,7 +237,7 @@ impl Engine {
 
     /// Height profiles: time-averaged (1-D) and phase-resolved (2-D, [phase, bin]).
     fn profiles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let p = self.inner.profiles();
+        let p = on!(&self.inner, e => e.profiles());
         let d = PyDict::new(py);
         let bins = p.z.len();
         let rows = p.phase.len();
@@ -220,13 +259,13 @@ impl Engine {
 
     /// The current state: x, z, vx, vz, omega (numpy) and time, piston_z.
     fn snapshot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        frame_dict(py, &self.inner.frame())
+        frame_dict(py, &on!(&self.inner, e => e.frame()))
     }
 
     /// The snapshots recorded at the requested times.
     fn snapshots<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let l = PyList::empty(py);
-        for f in self.inner.frames() {
+        for f in on!(&self.inner, e => e.frames()) {
             l.append(frame_dict(py, f)?)?;
         }
         Ok(l)
@@ -235,7 +274,7 @@ impl Engine {
     /// The velocity histograms as long-form columns (numpy; `component` a list of str), or None
     /// when the config does not ask for them.
     fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let Some(t) = self.inner.velocity_table() else { return Ok(None) };
+        let Some(t) = on!(&self.inner, e => e.velocity_table()) else { return Ok(None) };
         let d = PyDict::new(py);
         d.set_item("band", PyArray1::from_slice(py, &t.band))?;
         d.set_item("z_min", PyArray1::from_slice(py, &t.z_min))?;
@@ -257,31 +296,31 @@ impl Engine {
     /// The coarse-grained fields, time-averaged with `_err` columns, as numpy columns in
     /// order, or None when the config does not ask for them.
     fn fields<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        self.inner.field_table().map(|t| columns_dict(py, &t)).transpose()
+        on!(&self.inner, e => e.field_table()).map(|t| columns_dict(py, &t)).transpose()
     }
 
     /// The coarse-grained fields by piston phase (no rows without phase bins), or None when
     /// the config does not ask for them.
     fn fields_phase<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        self.inner.field_phase_table().map(|t| columns_dict(py, &t)).transpose()
+        on!(&self.inner, e => e.field_phase_table()).map(|t| columns_dict(py, &t)).transpose()
     }
 
     /// Verifies the invariants (overlaps, containment, calendar); raises EngineError if broken.
     fn check(&mut self) -> PyResult<()> {
         let Engine { inner, poisoned } = self;
-        guarded(poisoned, || inner.check())
+        guarded(poisoned, || on!(inner, e => e.check()))
     }
 
     /// Bytes of memory held by the engine.
     fn memory_bytes(&self) -> usize {
-        self.inner.memory_bytes()
+        on!(&self.inner, e => e.memory_bytes())
     }
 
     /// Heap memory held by the engine, by part (particles, stamps, slots, grid, calendar,
     /// measurement, observers, frames) [bytes].
     fn heap_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (name, bytes) in self.inner.heap_bytes().parts() {
+        for (name, bytes) in on!(&self.inner, e => e.heap_bytes()).parts() {
             d.set_item(name, bytes)?;
         }
         Ok(d)
@@ -290,7 +329,7 @@ impl Engine {
     /// The whole engine state as checkpoint bytes (versioned; see `load_checkpoint`).
     fn save_checkpoint<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let Engine { inner, poisoned } = self;
-        let bytes = guarded(poisoned, || inner.save_checkpoint())?;
+        let bytes = guarded(poisoned, || on!(inner, e => e.save_checkpoint()))?;
         Ok(PyBytes::new(py, &bytes))
     }
 
@@ -300,13 +339,13 @@ impl Engine {
     #[staticmethod]
     fn load_checkpoint(data: &[u8]) -> PyResult<Self> {
         let mut poisoned = false;
-        let inner = guarded(&mut poisoned, || vibrobox_core::Engine::load_checkpoint(data))?;
+        let inner = guarded(&mut poisoned, || AnyEngine::load_checkpoint(data))?;
         Ok(Engine { inner, poisoned })
     }
 
     /// The resolved engine config, as JSON.
     fn config_json(&self) -> String {
-        serde_json::to_string(self.inner.config()).expect("the config serialises")
+        serde_json::to_string(on!(&self.inner, e => e.config())).expect("the config serialises")
     }
 }
 

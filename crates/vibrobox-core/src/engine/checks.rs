@@ -1,12 +1,14 @@
 //! The invariants, verified in O(N) for tests and `--check-every`.
 
+use super::state::cell_at;
 use super::Engine;
 use crate::calendar::Calendar;
 use crate::cells::CellGrid;
 use crate::error::{Error, Result};
-use crate::vec2::Vec2;
+use crate::init::from_axes;
+use crate::vector::Vector;
 
-impl<C: Calendar> Engine<C> {
+impl<C: Calendar, V: Vector> Engine<C, V> {
     /// Verifies the invariants: no overlap beyond 1e-9 d, every disk inside the box, the
     /// calendar consistent with the disks' predictions, every disk in the cell its position
     /// says. O(N); for tests and `--check-every`.
@@ -50,9 +52,12 @@ impl<C: Calendar> Engine<C> {
             (Some(h), _) => (0.0, h),
             (None, _) => (-self.cfg.amplitude, self.cfg.height + self.cfg.amplitude),
         };
-        let mut g = CellGrid::new(self.width, None, z_min, span, self.sigma, self.period_z.is_some(), self.n);
+        let three_d = V::DIM == 3;
+        let depth = three_d.then_some(self.depth);
+        let mut g = CellGrid::new(self.width, depth, z_min, span, self.sigma, self.period_z.is_some(), self.n);
+        let at = |i: usize| -> V { from_axes([f.x[i], if three_d { f.y[i] } else { 0.0 }, f.z[i]]) };
         for i in 0..self.n {
-            g.insert(i, g.locate(f.x[i], f.z[i]));
+            g.insert(i, cell_at(&g, at(i)));
         }
         let min2 = (self.sigma * (1.0 - 1e-9)).powi(2);
         for i in 0..self.n {
@@ -60,7 +65,7 @@ impl<C: Calendar> Engine<C> {
             let (cells, nc) = g.near_cells(g.cell_of(i));
             for j in cells[..nc].iter().flat_map(|&c| g.members(c as usize)) {
                 if j > i && bad.is_none() {
-                    let d = self.min_image(Vec2::new(f.x[i] - f.x[j], f.z[i] - f.z[j]));
+                    let d = self.min_image(at(i) - at(j));
                     if d.norm2() < min2 {
                         bad = Some((j, self.sigma - d.norm()));
                     }
@@ -76,9 +81,15 @@ impl<C: Calendar> Engine<C> {
             let ctol = tol + 1e-12 * self.width;
             for (i, d) in self.disks.iter().enumerate() {
                 let (p, _) = d.at(t, self.gravity);
-                let (xlo, xhi, zlo, zhi) = grid.faces(i);
-                if p.x < xlo - ctol || p.x > xhi + ctol || p.z < zlo - ctol || p.z > zhi + ctol {
-                    return fail(format!("disk {i} at ({}, {}) is outside its cell [{xlo}, {xhi}] × [{zlo}, {zhi}]", p.x, p.z));
+                let faces = grid.faces3(i);
+                for k in 0..V::DIM {
+                    // Axis k of the vector, axis `a` of the grid (x, y, z; no y in 2D).
+                    let a = if k == V::DIM - 1 { 2 } else { k };
+                    let (lo, hi, x) = (faces.lo[a], faces.hi[a], p.axis(k));
+                    if x < lo - ctol || x > hi + ctol {
+                        let axis = ["x", "y", "z"][a];
+                        return fail(format!("disk {i} at {axis} = {x} is outside its cell [{lo}, {hi}] along {axis}"));
+                    }
                 }
             }
         }

@@ -3,12 +3,13 @@
 
 use super::state::pair_mut;
 use super::WallId;
-use super::{Bottom, Engine, EventKind, NO_PARTNER, UNIFORM_DISK_Q};
+use super::{Bottom, Engine, EventKind, NO_PARTNER};
 use crate::calendar::Calendar;
 use crate::collision::{collide_disks, collide_wall, Roughness};
 use crate::observe::{kinetic, Contact, ImpactRecord};
+use crate::vector::Vector;
 
-impl<C: Calendar> Engine<C> {
+impl<C: Calendar, V: Vector> Engine<C, V> {
     // ----- handlers -------------------------------------------------------------------------
 
     pub(super) fn on_pair_collision(&mut self, i: usize, j: usize) {
@@ -17,7 +18,7 @@ impl<C: Calendar> Engine<C> {
         self.rebase(j, t);
         let dr = self.min_image(self.disks[i].pos - self.disks[j].pos);
         let dist = dr.norm();
-        let normal = (1.0 / dist) * dr;
+        let normal = dr.scale(1.0 / dist);
         let elastic = self.within_contact_time(i, t) || self.within_contact_time(j, t);
         let gn = (self.disks[i].vel - self.disks[j].vel).dot(normal);
         let (r, rough) = if elastic { (1.0, Roughness::SMOOTH) } else { (self.pair_law.coefficient(-gn), self.pair_rough) };
@@ -154,7 +155,7 @@ impl<C: Calendar> Engine<C> {
     pub(super) fn on_sample(&mut self) {
         let t = self.now;
         let (m, g) = (self.mass, self.gravity);
-        let inertia = UNIFORM_DISK_Q * m * self.radius * self.radius;
+        let half_inertia = 0.5 * V::INERTIA_Q * m * self.radius * self.radius;
         let measuring = t >= self.measure.start && t < self.measure.end;
         let phase = match self.bottom {
             Bottom::Piston(p) => p.phase(t),
@@ -168,12 +169,12 @@ impl<C: Calendar> Engine<C> {
             let (p, v) = d.at(t, g);
             let e = kinetic(m, v);
             ke += e;
-            rot += 0.5 * inertia * d.omega * d.omega;
-            pe += m * g * p.z;
+            rot += V::spin_energy(half_inertia, d.omega);
+            pe += m * g * p.z();
             if measuring {
                 let z = match self.period_z {
-                    Some(h) => p.z - h * (p.z / h).floor(),
-                    None => p.z,
+                    Some(h) => p.z() - h * (p.z() / h).floor(),
+                    None => p.z(),
                 };
                 self.measure.profile_disk(z, e, phase_bin);
             }

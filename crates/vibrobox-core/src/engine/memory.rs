@@ -5,6 +5,7 @@
 
 use super::{Disk, Engine, Slot};
 use crate::calendar::Calendar;
+use crate::vector::Vector;
 use std::mem::size_of;
 
 /// Bytes of heap memory the engine holds, by part (capacities, not lengths: what is allocated).
@@ -54,11 +55,11 @@ impl HeapBytes {
     }
 }
 
-impl<C: Calendar> Engine<C> {
+impl<C: Calendar, V: Vector> Engine<C, V> {
     /// Heap memory held by the engine, by part.
     pub fn heap_bytes(&self) -> HeapBytes {
         HeapBytes {
-            particles: self.disks.capacity() * size_of::<Disk>(),
+            particles: self.disks.capacity() * size_of::<Disk<V>>(),
             stamps: self.stamp.capacity() * size_of::<u64>() + self.last_collision.capacity() * size_of::<f64>(),
             slots: self.slots.capacity() * size_of::<Slot>(),
             grid: self.grid.memory_bytes(),
@@ -66,8 +67,13 @@ impl<C: Calendar> Engine<C> {
             measurement: self.measure.memory_bytes(),
             observers: self.velocities.as_ref().map_or(0, |h| h.memory_bytes())
                 + self.coarse_fields.as_ref().map_or(0, |f| f.memory_bytes()),
-            // Five columns of f64 per particle (x, z, vx, vz, omega).
-            frames: self.frames.iter().map(|f| f.x.capacity() * 5 * size_of::<f64>()).sum(),
+            // The columns of f64 per particle: x, z, vx, vz and ω in 2D (5), with y, vy and
+            // three components of ω in 3D (9).
+            frames: self
+                .frames
+                .iter()
+                .map(|f| (f.x.capacity() + f.y.capacity() + f.z.capacity() + f.vx.capacity() + f.vy.capacity() + f.vz.capacity() + f.omega.capacity()) * size_of::<f64>())
+                .sum(),
         }
     }
 

@@ -43,7 +43,7 @@ mod state;
 mod wall;
 
 pub use memory::HeapBytes;
-use state::start_gap;
+use state::{cell_at, start_gap};
 pub(crate) use state::{wrap, Bottom};
 pub use state::{Disk, Slot, WallEvent};
 pub use wall::{Motion, Wall, WallId};
@@ -54,11 +54,12 @@ use crate::collision::Roughness;
 use crate::config::{BoundaryZ, EngineConfig, Neighbours};
 use crate::error::{Error, Result};
 use crate::fields::Fields;
-use crate::init::{place_disks, random_velocities, remove_drift, Region};
+use crate::init::{initial_state, remove_drift, Region3};
 use crate::observe::{Frame, Measurement};
 use crate::piston::Piston;
 use crate::restitution::Restitution;
 use crate::vec2::Vec2;
+use crate::vector::{Vec3, Vector};
 use crate::velocities::VelocityHistograms;
 
 use rand::SeedableRng;
@@ -77,16 +78,18 @@ use serde::{Deserialize, Serialize};
 const CELL_STRETCH_DENSITY: f64 = 0.14;
 const CELL_STRETCH_MAX: f64 = 3.0;
 
-/// The cells' height in units of their minimum (a diameter) for this box.
+/// The cells' height in units of their minimum (a diameter) for this box. Measured in 2D only:
+/// a 3D box keeps cubic cells until the same comparison has been made for spheres.
 fn cell_stretch_z(cfg: &EngineConfig, span: f64) -> f64 {
+    if cfg.dimensions == 3 {
+        return 1.0;
+    }
     let density = cfg.particles as f64 * cfg.diameter * cfg.diameter / (cfg.width * span);
     (CELL_STRETCH_DENSITY / density).clamp(1.0, CELL_STRETCH_MAX)
 }
 
 /// Half-periods the piston predictor searches before handing over to a `PistonSearch` event.
 const PISTON_SEGMENTS_PER_SEARCH: u32 = 8;
-/// Inertia factor of a uniform disk, I = q m (d/2)².
-const UNIFORM_DISK_Q: f64 = 0.5;
 pub(crate) const NO_PARTNER: u32 = u32::MAX;
 
 /// The kinds of event, as the loop dispatches them.
@@ -161,9 +164,11 @@ impl Counters {
 }
 
 /// The simulation engine, generic over its calendar (the tree by default; the heap twin for
-/// differential tests).
+/// differential tests) and over the dimension: `Engine` (disks in the (x, z) plane, `V` =
+/// [`Vec2`]) or [`Engine3d`] (spheres, `V` = [`Vec3`]). One event loop, one grid, one set of
+/// predictors for both; what differs lives behind [`Vector`].
 #[derive(Clone)]
-pub struct Engine<C: Calendar = TournamentTree> {
+pub struct Engine<C: Calendar = TournamentTree, V: Vector = Vec2> {
     pub(crate) cfg: EngineConfig,
     pub(crate) n: usize,
     pub(crate) radius: f64,
@@ -172,9 +177,15 @@ pub struct Engine<C: Calendar = TournamentTree> {
     pub(crate) gravity: f64,
     pub(crate) width: f64,
     pub(crate) half_width: f64,
-    /// Fewer than 4 cells across in x (resp. z, when periodic): the 3 × 3 block of cells then
-    /// holds two images of a partner, and both are predicted.
+    /// Box depth L_y (3D; 0 in 2D).
+    pub(crate) depth: f64,
+    pub(crate) half_depth: f64,
+    /// The horizontal cross-section the pressures are per: L_x in 2D, L_x L_y in 3D.
+    pub(crate) cross_section: f64,
+    /// Fewer than 4 cells across in x (resp. y in 3D, z when periodic): the block of cells
+    /// around a disk then holds two images of a partner, and both are predicted.
     pub(crate) narrow_x: bool,
+    pub(crate) narrow_y: bool,
     pub(crate) narrow_z: bool,
     /// Whether a pair that just collided may skip each other in their next predictions.
     pub(crate) skip_partner: bool,
@@ -187,9 +198,9 @@ pub struct Engine<C: Calendar = TournamentTree> {
     pub(crate) pair_law: Restitution,
     pub(crate) pair_rough: Roughness,
     /// The walls, indexed by [`WallId`] (`None` where the box has no such wall).
-    pub(crate) walls: [Option<Wall>; 2],
+    pub(crate) walls: [Option<Wall<V>>; 2],
     pub(crate) contact_time: f64,
-    pub(crate) disks: Vec<Disk>,
+    pub(crate) disks: Vec<Disk<V>>,
     pub(crate) stamp: Vec<u64>,
     pub(crate) last_collision: Vec<f64>,
     pub(crate) slots: Vec<Slot>,
@@ -221,7 +232,10 @@ impl Engine<TournamentTree> {
     }
 }
 
-impl<C: Calendar> Engine<C> {
+/// The 3D engine: spheres in a box periodic in x and y.
+pub type Engine3d<C = TournamentTree> = Engine<C, Vec3>;
+
+impl<C: Calendar, V: Vector> Engine<C, V> {
     /// A new simulation at t = 0 with calendar type `C`.
     pub fn with_calendar(cfg: EngineConfig) -> Result<Self> {
         cfg.validate()?;
@@ -229,31 +243,33 @@ impl<C: Calendar> Engine<C> {
         let cfg = &e.cfg;
         let radius = e.radius;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(cfg.seed);
+        let (width, depth) = (cfg.width, cfg.depth);
         let region = match cfg.boundary {
-            BoundaryZ::PistonLid => Region {
-                width: cfg.width,
+            BoundaryZ::PistonLid => Region3 {
+                width,
+                depth,
                 z_lo: -cfg.amplitude + radius + start_gap(cfg),
                 z_hi: cfg.height - radius,
                 periodic_z: false,
                 settle_down: cfg.gravity > 0.0,
             },
-            BoundaryZ::Walls => Region {
-                width: cfg.width,
+            BoundaryZ::Walls => Region3 {
+                width,
+                depth,
                 z_lo: radius + start_gap(cfg),
                 z_hi: cfg.height - radius,
                 periodic_z: false,
                 settle_down: cfg.gravity > 0.0,
             },
-            BoundaryZ::Periodic => Region { width: cfg.width, z_lo: 0.0, z_hi: cfg.height, periodic_z: true, settle_down: false },
+            BoundaryZ::Periodic => Region3 { width, depth, z_lo: 0.0, z_hi: cfg.height, periodic_z: true, settle_down: false },
         };
-        let positions = place_disks(e.n, cfg.diameter, region, &mut rng)?;
-        let mut velocities = random_velocities(e.n, cfg.initial_speed, &mut rng);
+        let (positions, mut velocities) = initial_state::<V>(e.n, cfg.diameter, region, cfg.initial_speed, &mut rng)?;
         if cfg.boundary == BoundaryZ::Periodic && cfg.gravity == 0.0 {
             remove_drift(&mut velocities, cfg.initial_speed);
         }
-        e.disks = positions.iter().zip(&velocities).map(|(&pos, &vel)| Disk { pos, vel, t: 0.0, omega: 0.0 }).collect();
+        e.disks = positions.iter().zip(&velocities).map(|(&pos, &vel)| Disk { pos, vel, t: 0.0, omega: V::Spin::default() }).collect();
         for (i, d) in e.disks.iter().enumerate() {
-            e.grid.insert(i, e.grid.locate(d.pos.x, d.pos.z));
+            e.grid.insert(i, cell_at(&e.grid, d.pos));
         }
         for i in 0..e.n {
             e.predict_all(i, NO_PARTNER as usize);
@@ -278,10 +294,11 @@ impl<C: Calendar> Engine<C> {
             BoundaryZ::Periodic => Bottom::Open,
         };
         let periodic = cfg.boundary == BoundaryZ::Periodic;
-        let rough = |beta: f64| Roughness { beta, q: UNIFORM_DISK_Q };
+        let three_d = V::DIM == 3;
+        let rough = |beta: f64| Roughness { beta, q: V::INERTIA_Q };
         let piston_wall = Wall {
             id: WallId::Piston,
-            normal: Vec2::new(0.0, 1.0),
+            normal: V::vertical(1.0),
             motion: match bottom {
                 Bottom::Piston(p) => Motion::Piston(p),
                 _ => Motion::Fixed,
@@ -291,7 +308,7 @@ impl<C: Calendar> Engine<C> {
         };
         let lid_wall = Wall {
             id: WallId::Lid,
-            normal: Vec2::new(0.0, -1.0),
+            normal: V::vertical(-1.0),
             motion: Motion::Fixed,
             law: cfg.lid_law,
             rough: rough(cfg.lid_tangential_restitution),
@@ -301,10 +318,12 @@ impl<C: Calendar> Engine<C> {
         // The twin is a grid of one cell: every disk is every disk's candidate, and the only
         // "cell crossings" are through the periodic faces, where the disk is predicted again.
         let cell = if all_pairs { cfg.width.max(span) * 2.0 } else { cfg.diameter };
-        let grid = CellGrid::with_sides(cfg.width, None, z_min, span, [cell, cell, cell * cell_stretch_z(&cfg, span)], periodic, n);
+        let depth = three_d.then_some(cfg.depth);
+        let grid = CellGrid::with_sides(cfg.width, depth, z_min, span, [cell, cell, cell * cell_stretch_z(&cfg, span)], periodic, n);
+        let cross_section = if three_d { cfg.width * cfg.depth } else { cfg.width };
         let end = cfg.warmup_seconds + cfg.measure_seconds;
         let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
-        let measure = Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cfg.width);
+        let measure = Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cross_section);
         let period_z = periodic.then_some(cfg.height);
         let dims = cfg.dimensions as usize;
         let velocities = cfg.velocity_histograms.then(|| {
@@ -326,9 +345,13 @@ impl<C: Calendar> Engine<C> {
             gravity: cfg.gravity,
             width: cfg.width,
             half_width: 0.5 * cfg.width,
+            depth: if three_d { cfg.depth } else { 0.0 },
+            half_depth: if three_d { 0.5 * cfg.depth } else { 0.0 },
+            cross_section,
             narrow_x: grid.nx < 4,
+            narrow_y: three_d && grid.ny < 4,
             narrow_z: periodic && grid.nz < 4,
-            skip_partner: !all_pairs && grid.nx >= 4 && (!periodic || grid.nz >= 4),
+            skip_partner: !all_pairs && grid.nx >= 4 && (!three_d || grid.ny >= 4) && (!periodic || grid.nz >= 4),
             period_z,
             lid_contact: (!periodic).then_some(cfg.height - radius),
             bottom,
@@ -402,7 +425,7 @@ impl<C: Calendar> Engine<C> {
     }
 
     /// Stored disk states (each at its own local time).
-    pub fn disks(&self) -> &[Disk] {
+    pub fn disks(&self) -> &[Disk<V>] {
         &self.disks
     }
 

@@ -7,24 +7,29 @@ use crate::config::BoundaryZ;
 use crate::fields::FieldTable;
 use crate::observe::{Frame, Profiles, TimeSeries, Window};
 use crate::schema::{self, Kind, Table};
+use crate::vector::Vector;
 use crate::velocities::{self, VelocityTable};
 use std::collections::BTreeMap;
 
-impl<C: Calendar> Engine<C> {
+impl<C: Calendar, V: Vector> Engine<C, V> {
     /// Every disk at the current time.
     pub fn frame(&self) -> Frame {
         let t = self.now;
         let mut f = Frame { time: t, piston_z: self.piston_height(t), ..Frame::default() };
         for d in &self.disks {
             let (p, v) = d.at(t, self.gravity);
-            f.x.push(wrap(p.x, self.width));
+            f.x.push(wrap(p.axis(0), self.width));
             f.z.push(match self.period_z {
-                Some(h) => wrap(p.z, h),
-                None => p.z,
+                Some(h) => wrap(p.z(), h),
+                None => p.z(),
             });
-            f.vx.push(v.x);
-            f.vz.push(v.z);
-            f.omega.push(d.omega);
+            f.vx.push(v.axis(0));
+            f.vz.push(v.z());
+            if V::DIM == 3 {
+                f.y.push(wrap(p.axis(1), self.depth));
+                f.vy.push(v.axis(1));
+            }
+            f.omega.extend(V::spin_components(d.omega));
         }
         f
     }
@@ -120,7 +125,7 @@ impl<C: Calendar> Engine<C> {
 
     /// The mean called `name` over a window of block sums, if this box has it.
     pub(super) fn mean(&self, name: &str, w: Window) -> Option<f64> {
-        let (n, width) = (self.n as f64, self.width);
+        let (n, area) = (self.n as f64, self.cross_section);
         let (s, tau) = (w.sums, w.seconds);
         let temperature = s.kinetic / s.samples / n;
         // A box periodic in z has neither a bottom wall (the piston, or the floor) nor a top
@@ -136,16 +141,18 @@ impl<C: Calendar> Engine<C> {
             }
             "lid_collision_rate" => s.lid_collisions / tau,
             "lid_impulse" => s.lid_momentum / s.lid_collisions,
-            "lid_pressure" => s.lid_momentum / (tau * width),
+            "lid_pressure" => s.lid_momentum / (tau * area),
             "piston_collision_rate" => s.piston_collisions / tau,
             "piston_impulse" => s.piston_momentum / s.piston_collisions,
-            "piston_pressure" => s.piston_momentum / (tau * width),
+            "piston_pressure" => s.piston_momentum / (tau * area),
             "temperature" => temperature,
             "rotational_temperature" => s.rotational / s.samples / n,
             "power_injected" => s.piston_work / tau,
             "power_dissipated" => s.dissipated / tau,
             "pair_collision_rate" => s.pair_collisions / tau,
-            "virial_pressure" => (n * temperature + 0.5 * s.virial / tau) / (self.period_z? * width),
+            // P V = N k T + (1/d) Σ σ ΔI / τ, with k T = (2/d) × the kinetic energy per particle.
+            "virial_pressure" if V::DIM == 2 => (n * temperature + 0.5 * s.virial / tau) / (self.period_z? * area),
+            "virial_pressure" => (2.0 / 3.0 * n * temperature + s.virial / (3.0 * tau)) / (self.period_z? * area),
             _ => panic!("no mean named {name}"),
         })
     }

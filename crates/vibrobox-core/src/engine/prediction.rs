@@ -4,9 +4,10 @@
 use super::{Bottom, Disk, Engine, WallEvent, NO_PARTNER, PISTON_SEGMENTS_PER_SEARCH};
 use crate::calendar::Calendar;
 use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact};
-use crate::vec2::Vec2;
+use crate::init::from_axes;
+use crate::vector::Vector;
 
-impl<C: Calendar> Engine<C> {
+impl<C: Calendar, V: Vector> Engine<C, V> {
     /// Predicts everything for disk i after its trajectory changed (`skip`: a disk known not
     /// to be its next partner).
     pub(super) fn predict_all(&mut self, i: usize, skip: usize) {
@@ -45,7 +46,7 @@ impl<C: Calendar> Engine<C> {
     /// trajectories, computed at the later of their local times, so that it does not depend on
     /// who asks, or when: the pair (i, j) gives the same bits as (j, i).
     #[inline(always)]
-    pub(super) fn pair_time_with(&self, a: &Disk, j: usize) -> Option<f64> {
+    pub(super) fn pair_time_with(&self, a: &Disk<V>, j: usize) -> Option<f64> {
         let b = &self.disks[j];
         let tr = if b.t > a.t { b.t } else { a.t };
         let (pa, va) = a.at(tr, self.gravity);
@@ -53,22 +54,25 @@ impl<C: Calendar> Engine<C> {
         let (dr, dv) = (pa - pb, va - vb);
         // The periodic image is the one nearest *now* (where the grid found the partner), not
         // at tr, which may lie long before now. Gravity cancels in the relative motion.
-        let shift = self.image_shift(dr + (self.now - tr) * dv);
+        let shift = self.image_shift(dr + dv.scale(self.now - tr));
         let d0 = dr - shift;
         let mut t = toi_disk_disk(d0, dv, self.sigma);
-        // Where the 3 × 3 block of cells can hold more than one image of a partner — the twin's
-        // single cell, or a box fewer than four cells across — the neighbouring images are
-        // predicted too. Each disk stays in its cell (within one period) between its events,
-        // so the separation moves by less than two periods: images up to two away suffice.
-        if self.narrow_x || self.narrow_z {
+        // Where the block of cells can hold more than one image of a partner — the twin's single
+        // cell, or a box fewer than four cells across — the neighbouring images are predicted
+        // too. Each disk stays in its cell (within one period) between its events, so the
+        // separation moves by less than two periods: images up to two away suffice.
+        if self.narrow_x || self.narrow_y || self.narrow_z {
             let kx_max = if self.narrow_x { 2 } else { 0 };
+            let ky_max = if self.narrow_y { 2 } else { 0 };
             let kz_max = if self.narrow_z { 2 } else { 0 };
             let hz = self.period_z.unwrap_or(0.0);
             for kx in -kx_max..=kx_max {
-                for kz in -kz_max..=kz_max {
-                    if (kx, kz) != (0, 0) {
-                        let image = Vec2::new(kx as f64 * self.width, kz as f64 * hz);
-                        t = earlier(t, toi_disk_disk(d0 + image, dv, self.sigma));
+                for ky in -ky_max..=ky_max {
+                    for kz in -kz_max..=kz_max {
+                        if (kx, ky, kz) != (0, 0, 0) {
+                            let image: V = from_axes([kx as f64 * self.width, ky as f64 * self.depth, kz as f64 * hz]);
+                            t = earlier(t, toi_disk_disk(d0 + image, dv, self.sigma));
+                        }
                     }
                 }
             }
@@ -79,7 +83,7 @@ impl<C: Calendar> Engine<C> {
     /// Next wall event of disk i, the piston search starting no earlier than `not_before`.
     pub(super) fn predict_wall(&mut self, i: usize, not_before: f64) {
         let d = self.disks[i];
-        let (z, vz, g) = (d.pos.z, d.vel.z, self.gravity);
+        let (z, vz, g) = (d.pos.z(), d.vel.z(), self.gravity);
         let lid = self.lid_contact.and_then(|h| toi_disk_lid(z, vz, g, h)).map(|tau| (d.t + tau, WallEvent::Lid));
         let bottom = match self.bottom {
             Bottom::Floor(c) => toi_disk_floor(z, vz, g, c).map(|tau| (d.t + tau, WallEvent::Piston)),
@@ -113,14 +117,15 @@ impl<C: Calendar> Engine<C> {
         // through the face it came in by, and a root before now would be a crossing already made.
         let now = self.now;
         let (p, v) = self.disks[i].at(now, self.gravity);
-        let (xlo, xhi, zlo, zhi) = grid.faces(i);
-        let ex = toi_disk_cell_x(p.x, v.x, xlo, xhi);
-        let ez = toi_disk_cell_z(p.z, v.z, self.gravity, zlo, zhi).map(|(tau, s)| (tau, 2 * s));
-        let best = match (ex, ez) {
-            (Some(a), Some(b)) => Some(if a.0 <= b.0 { a } else { b }),
-            (a, None) => a,
-            (None, b) => b,
-        };
+        let f = grid.faces3(i);
+        // Ties go to x, then y, then z.
+        let mut best = toi_disk_cell_x(p.axis(0), v.axis(0), f.lo[0], f.hi[0]);
+        if V::DIM == 3 {
+            let ey = toi_disk_cell_x(p.axis(1), v.axis(1), f.lo[1], f.hi[1]).map(|(tau, s)| (tau, 3 * s));
+            best = first_crossing(best, ey);
+        }
+        let ez = toi_disk_cell_z(p.z(), v.z(), self.gravity, f.lo[2], f.hi[2]).map(|(tau, s)| (tau, 2 * s));
+        let best = first_crossing(best, ez);
         let s = &mut self.slots[i];
         match best {
             Some((tau, dir)) => {
@@ -149,6 +154,16 @@ impl<C: Calendar> Engine<C> {
         let snap = self.snapshot_times.get(self.next_snapshot).copied().unwrap_or(f64::INFINITY);
         let t = snap.min(self.sample_time(self.next_sample)).max(self.now);
         self.calendar.set(self.n, t);
+    }
+}
+
+/// The earlier of two optional crossings (time, direction); a tie goes to the first.
+#[inline]
+fn first_crossing(a: Option<(f64, i8)>, b: Option<(f64, i8)>) -> Option<(f64, i8)> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(if a.0 <= b.0 { a } else { b }),
+        (a, None) => a,
+        (None, b) => b,
     }
 }
 

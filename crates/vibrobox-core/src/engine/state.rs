@@ -3,6 +3,7 @@
 
 use super::{Engine, NO_PARTNER};
 use crate::calendar::Calendar;
+use crate::cells::CellGrid;
 use crate::config::EngineConfig;
 use crate::piston::Piston;
 use crate::vec2::Vec2;
@@ -89,7 +90,7 @@ pub(crate) enum Bottom {
     Open,
 }
 
-impl<C: Calendar> Engine<C> {
+impl<C: Calendar, V: Vector> Engine<C, V> {
     /// Brings disk i's stored state to time t (its local clock catches up) and wraps it into
     /// the box.
     pub(super) fn rebase(&mut self, i: usize, t: f64) {
@@ -97,10 +98,13 @@ impl<C: Calendar> Engine<C> {
         let (mut p, v) = d.at(t, self.gravity);
         // The cell is kept right by the crossing events; only the periodic wraps they counted
         // are taken out of the coordinates (x − k L is exact here: Sterbenz).
-        let [kx, _, kz] = self.grid.take_images(i);
-        p.x -= kx as f64 * self.width;
+        let [kx, ky, kz] = self.grid.take_images(i);
+        *p.axis_mut(0) -= kx as f64 * self.width;
+        if V::DIM == 3 {
+            *p.axis_mut(1) -= ky as f64 * self.depth;
+        }
         if let Some(h) = self.period_z {
-            p.z -= kz as f64 * h;
+            *p.axis_mut(V::DIM - 1) -= kz as f64 * h;
         }
         d.pos = p;
         d.vel = v;
@@ -115,14 +119,22 @@ impl<C: Calendar> Engine<C> {
     /// The whole periods to take out of separation `d` to make it the minimum image (exact and
     /// antisymmetric: the shift for −d is minus the shift for d, bit for bit).
     #[inline]
-    pub(super) fn image_shift(&self, d: Vec2) -> Vec2 {
-        let mut s = Vec2::ZERO;
-        if d.x.abs() > self.half_width {
-            s.x = self.width * (d.x / self.width).round();
+    pub(super) fn image_shift(&self, d: V) -> V {
+        let mut s = V::ZERO;
+        let dx = d.axis(0);
+        if dx.abs() > self.half_width {
+            *s.axis_mut(0) = self.width * (dx / self.width).round();
+        }
+        if V::DIM == 3 {
+            let dy = d.axis(1);
+            if dy.abs() > self.half_depth {
+                *s.axis_mut(1) = self.depth * (dy / self.depth).round();
+            }
         }
         if let Some(h) = self.period_z {
-            if d.z.abs() > 0.5 * h {
-                s.z = h * (d.z / h).round();
+            let dz = d.z();
+            if dz.abs() > 0.5 * h {
+                *s.axis_mut(V::DIM - 1) = h * (dz / h).round();
             }
         }
         s
@@ -130,7 +142,7 @@ impl<C: Calendar> Engine<C> {
 
     /// Minimum-image separation.
     #[inline]
-    pub(super) fn min_image(&self, d: Vec2) -> Vec2 {
+    pub(super) fn min_image(&self, d: V) -> V {
         d - self.image_shift(d)
     }
 }
@@ -139,6 +151,13 @@ impl<C: Calendar> Engine<C> {
 /// box with less room than that.
 pub(super) fn start_gap(cfg: &EngineConfig) -> f64 {
     (START_GAP * cfg.diameter).min(0.25 * (cfg.height - cfg.diameter)).max(0.0)
+}
+
+/// The cell of grid `g` holding position `p` (y ignored in 2D).
+#[inline]
+pub(super) fn cell_at<V: Vector>(g: &CellGrid, p: V) -> usize {
+    let y = if V::DIM == 3 { p.axis(1) } else { 0.0 };
+    g.locate3(p.axis(0), y, p.z())
 }
 
 /// Wraps x into [0, l).

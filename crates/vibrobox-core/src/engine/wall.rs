@@ -10,6 +10,7 @@ use crate::collision::Roughness;
 use crate::piston::Piston;
 use crate::restitution::Restitution;
 use crate::vec2::Vec2;
+use crate::vector::Vector;
 use serde::{Deserialize, Serialize};
 
 /// Which wall of the box.
@@ -32,11 +33,11 @@ pub enum Motion {
 
 /// One wall: where it faces, how it moves, how disks bounce off it.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Wall {
+pub struct Wall<V: Vector = Vec2> {
     /// Which wall this is.
     pub id: WallId,
     /// Unit normal pointing into the box.
-    pub normal: Vec2,
+    pub normal: V,
     /// Its motion along the normal.
     pub motion: Motion,
     /// Normal restitution law r(v), v the approach speed in the wall's frame.
@@ -45,7 +46,7 @@ pub struct Wall {
     pub rough: Roughness,
 }
 
-impl Wall {
+impl<V: Vector> Wall<V> {
     /// Velocity of the wall along its own normal at time `t` [m/s].
     #[inline]
     pub fn normal_velocity(&self, t: f64) -> f64 {
