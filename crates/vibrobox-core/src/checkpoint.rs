@@ -188,6 +188,11 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     /// An engine continuing exactly from checkpoint bytes written by `save_checkpoint`, after
     /// the checksum, a structural validation of the whole state and [`Engine::check`].
     pub fn load_checkpoint(bytes: &[u8]) -> Result<Self> {
+        // The dimension first: a 3D state does not even decode as a 2D one.
+        let dims = raw::dimensions(bytes)?;
+        if dims as usize != V::DIM {
+            return Err(Error::Checkpoint(format!("a {dims}D run, this engine is {}D", V::DIM)));
+        }
         let state = raw::decode(bytes)?;
         Self::from_state(state)
     }
@@ -259,7 +264,15 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         // y and vy exist in 3D only; ω has one component per disk in 2D, three in 3D.
         let (n_y, n_omega) = if V::DIM == 3 { (n, 3 * n) } else { (0, n) };
         for (k, f) in s.frames.iter().enumerate() {
-            let lengths = [(f.x.len(), n), (f.z.len(), n), (f.vx.len(), n), (f.vz.len(), n), (f.y.len(), n_y), (f.vy.len(), n_y), (f.omega.len(), n_omega)];
+            let lengths = [
+                (f.x.len(), n),
+                (f.z.len(), n),
+                (f.vx.len(), n),
+                (f.vz.len(), n),
+                (f.y.len(), n_y),
+                (f.vy.len(), n_y),
+                (f.omega.len(), n_omega),
+            ];
             if lengths.iter().any(|&(got, want)| got != want) {
                 return refuse(format!("snapshot frame {k} does not hold {n} disks"));
             }

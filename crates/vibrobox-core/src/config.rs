@@ -366,6 +366,28 @@ impl EngineConfig {
         }
     }
 
+    /// The paper's bed in 3D: spheres (d = 2 mm, m = 3e-5 kg) in a box `side` × `side` across,
+    /// periodic in x and y, with n = `layers` = N d² / side² layers, the paper's piston (A = 25
+    /// mm, 20 Hz), its lid 15 mm above the bed at rest and r(v) everywhere.
+    pub fn paper_bed_3d(layers: f64, side: f64) -> Self {
+        let d = 0.002;
+        EngineConfig {
+            dimensions: 3,
+            depth: side,
+            width: side,
+            particles: (layers * side * side / (d * d)).round() as usize,
+            ..Self::paper_bed(layers)
+        }
+    }
+
+    /// An elastic gas of `particles` spheres (d = 2 mm) at volume fraction `eta` in a periodic
+    /// cube, no gravity, speeds 1 m/s.
+    pub fn elastic_periodic_3d(particles: usize, eta: f64) -> Self {
+        let d: f64 = 0.002;
+        let side = (particles as f64 * std::f64::consts::PI / 6.0 * d * d * d / eta).cbrt();
+        EngineConfig { dimensions: 3, depth: side, width: side, height: side, ..Self::elastic_periodic(particles, 0.1) }
+    }
+
     /// Rough upper bounds of the memory a run will hold [bytes]: (disks and their bookkeeping,
     /// the time series, the snapshots).
     pub fn memory_estimate(&self) -> (f64, f64, f64) {

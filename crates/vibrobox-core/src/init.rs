@@ -191,7 +191,13 @@ pub fn from_axes<V: Vector>(c: [f64; 3]) -> V {
 
 /// Initial positions (no overlaps, inside `region`) and velocities (magnitude `speed`, random
 /// directions) of `n` disks (`V` = `Vec2`; `region.depth` is unused) or spheres (`Vec3`).
-pub fn initial_state<V: Vector>(n: usize, diameter: f64, region: Region3, speed: f64, rng: &mut Xoshiro256PlusPlus) -> Result<(Vec<V>, Vec<V>)> {
+pub fn initial_state<V: Vector>(
+    n: usize,
+    diameter: f64,
+    region: Region3,
+    speed: f64,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<(Vec<V>, Vec<V>)> {
     if V::DIM == 3 {
         let p = place_spheres(n, diameter, region, rng)?;
         let v = random_velocities3(n, speed, rng);

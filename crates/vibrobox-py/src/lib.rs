@@ -116,7 +116,7 @@ macro_rules! on {
 impl AnyEngine {
     fn new(cfg: EngineConfig) -> Result<Self, Error> {
         Ok(match cfg.dimensions {
-            3 => AnyEngine::Spheres(vibrobox_core::Engine3d::with_calendar(cfg)?),
+            3 => AnyEngine::Spheres(vibrobox_core::Engine3d::new_3d(cfg)?),
             _ => AnyEngine::Disks(vibrobox_core::Engine::new(cfg)?),
         })
     }

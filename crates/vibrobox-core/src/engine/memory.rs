@@ -72,7 +72,16 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             frames: self
                 .frames
                 .iter()
-                .map(|f| (f.x.capacity() + f.y.capacity() + f.z.capacity() + f.vx.capacity() + f.vy.capacity() + f.vz.capacity() + f.omega.capacity()) * size_of::<f64>())
+                .map(|f| {
+                    (f.x.capacity()
+                        + f.y.capacity()
+                        + f.z.capacity()
+                        + f.vx.capacity()
+                        + f.vy.capacity()
+                        + f.vz.capacity()
+                        + f.omega.capacity())
+                        * size_of::<f64>()
+                })
                 .sum(),
         }
     }

@@ -235,6 +235,14 @@ impl Engine<TournamentTree> {
 /// The 3D engine: spheres in a box periodic in x and y.
 pub type Engine3d<C = TournamentTree> = Engine<C, Vec3>;
 
+impl Engine<TournamentTree, Vec3> {
+    /// A new simulation of spheres (a config with `dimensions = 3`) at t = 0 with the tree
+    /// calendar.
+    pub fn new_3d(cfg: EngineConfig) -> Result<Self> {
+        Self::with_calendar(cfg)
+    }
+}
+
 impl<C: Calendar, V: Vector> Engine<C, V> {
     /// A new simulation at t = 0 with calendar type `C`.
     pub fn with_calendar(cfg: EngineConfig) -> Result<Self> {
@@ -323,7 +331,8 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let cross_section = if three_d { cfg.width * cfg.depth } else { cfg.width };
         let end = cfg.warmup_seconds + cfg.measure_seconds;
         let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
-        let measure = Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cross_section);
+        let measure =
+            Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cross_section);
         let period_z = periodic.then_some(cfg.height);
         let dims = cfg.dimensions as usize;
         let velocities = cfg.velocity_histograms.then(|| {

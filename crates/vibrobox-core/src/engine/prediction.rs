@@ -3,8 +3,8 @@
 
 use super::{Bottom, Disk, Engine, WallEvent, NO_PARTNER, PISTON_SEGMENTS_PER_SEARCH};
 use crate::calendar::Calendar;
-use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact};
 use crate::init::from_axes;
+use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact};
 use crate::vector::Vector;
 
 impl<C: Calendar, V: Vector> Engine<C, V> {
