@@ -22,6 +22,22 @@ pub enum BoundaryZ {
     Periodic,
 }
 
+/// How the piston moves (SPEC §1 and §6): the waveform of its drive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Waveform {
+    /// Two joined parabolas (the paper's, SPEC §1): peak speed 4 A f, acceleration ±16 A f².
+    #[default]
+    TwoParabola,
+    /// z_p(t) = −(A/2)(1 + cos 2πft) (SPEC §6): peak speed π A f, acceleration (A/2)(2πf)².
+    Sine,
+}
+
+impl Waveform {
+    /// The names a config may give, as its JSON spells them.
+    pub const NAMES: [&'static str; 2] = ["two-parabola", "sine"];
+}
+
 /// How pair predictions find their candidates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -41,6 +57,9 @@ pub enum Neighbours {
 ///   `width` × `depth` across, periodic in x and y, z up). Omitted from the JSON when 2.
 /// - `depth`: L_y [m], the box's extent along y in 3D (required, > 0 and at least 3 diameters);
 ///   in 2D it must be absent or 0 (the default; omitted from the JSON when 0).
+/// - `waveform`: the piston's drive, `"two-parabola"` (the default, omitted from the JSON) or
+///   `"sine"`. It shapes a moving piston only: a static floor (amplitude 0) and the boxes
+///   without a piston take either and ignore it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EngineConfig {
@@ -72,6 +91,9 @@ pub struct EngineConfig {
     /// Piston frequency f [Hz].
     #[serde(default)]
     pub frequency: f64,
+    /// The piston's waveform.
+    #[serde(default, skip_serializing_if = "is_two_parabola")]
+    pub waveform: Waveform,
     /// Restitution law of disk–disk collisions.
     pub pair_law: Restitution,
     /// Restitution law of disk–piston (or bottom wall) collisions.
@@ -223,6 +245,9 @@ fn is_two(d: &u8) -> bool {
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
+fn is_two_parabola(w: &Waveform) -> bool {
+    *w == Waveform::TwoParabola
+}
 fn is_false(b: &bool) -> bool {
     !*b
 }
@@ -289,9 +314,22 @@ fn tangential(key: &str, v: f64) -> Result<()> {
 impl EngineConfig {
     /// Parses the JSON form (what the Python package sends).
     pub fn from_json(text: &str) -> Result<Self> {
-        let cfg: EngineConfig = serde_json::from_str(text).map_err(|e| Error::config("engine config", "(JSON)", &e.to_string()))?;
+        let cfg: EngineConfig = serde_json::from_str(text).map_err(|e| Self::json_error(text, e))?;
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// The error for JSON that does not parse: a waveform that is not one of [`Waveform::NAMES`]
+    /// is named as such (the field, the value, what is allowed); anything else keeps serde's
+    /// message.
+    fn json_error(text: &str, e: serde_json::Error) -> Error {
+        let value: Option<serde_json::Value> = serde_json::from_str(text).ok();
+        if let Some(w) = value.as_ref().and_then(|v| v.get("waveform")) {
+            if !w.as_str().is_some_and(|name| Waveform::NAMES.contains(&name)) {
+                return Error::config("waveform", w, "must be \"two-parabola\" or \"sine\"");
+            }
+        }
+        Error::config("engine config", "(JSON)", &e.to_string())
     }
 
     /// The paper's bed (n = 2 layers at L = 20 cm, f = 20 Hz, r(v), lid 15 mm above the bed),
@@ -314,6 +352,7 @@ impl EngineConfig {
             height: layers * d + 0.015,
             amplitude: 0.025,
             frequency: f,
+            waveform: Waveform::TwoParabola,
             pair_law: Restitution::PAPER,
             piston_law: Restitution::PAPER,
             lid_law: Restitution::PAPER,

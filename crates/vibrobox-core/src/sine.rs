@@ -68,7 +68,8 @@
 //! ε = [`SKIN`] = 1e-12 m: far above the rounding of h (a few 1e-18 m for lengths of cm, still
 //! < 1e-15 m for lengths of metres) and far below any length the model resolves.
 
-use crate::toi::first_contact;
+pub use crate::toi::Flight;
+use crate::toi::{first_contact, PistonQuery};
 use std::f64::consts::{PI, TAU};
 
 /// Depth ε [m] of the skin: dips of the gap shallower than this are grazes, which the
@@ -144,32 +145,6 @@ impl SinePiston {
     }
 }
 
-/// A disk's vertical flight: centre height `z` [m] and velocity `vz` [m/s] at time `t` [s].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Flight {
-    /// Reference time [s].
-    pub t: f64,
-    /// Centre height at `t` [m].
-    pub z: f64,
-    /// Vertical velocity at `t` [m/s].
-    pub vz: f64,
-}
-
-impl Flight {
-    /// Centre height at time `t` under `gravity` (along −z) [m].
-    #[inline]
-    pub fn height(&self, gravity: f64, t: f64) -> f64 {
-        let s = t - self.t;
-        self.z + self.vz * s - 0.5 * gravity * s * s
-    }
-
-    /// Vertical velocity at time `t` under `gravity` [m/s].
-    #[inline]
-    pub fn velocity(&self, gravity: f64, t: f64) -> f64 {
-        self.vz - gravity * (t - self.t)
-    }
-}
-
 /// What the sine-piston predictor found.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SineContact {
@@ -225,19 +200,20 @@ fn lower_bound_root(c0: f64, c1: f64, m: f64) -> f64 {
     }
 }
 
-/// First contact of a disk flying on `flight` under `gravity` (along −z) with the sine
-/// `piston`, searched from `t_from` (the later of it and `flight.t`): its centre is `radius`
-/// above the surface and the gap reaches zero from above (see the module doc for the rules at
-/// contact, the skin and the work bound).
-pub fn toi_disk_sine(piston: &SinePiston, flight: Flight, gravity: f64, radius: f64, t_from: f64) -> SineContact {
-    toi_disk_sine_counted(piston, flight, gravity, radius, t_from).0
+/// First contact of a disk flying on `q.flight` under `q.gravity` (along −z) with the sine
+/// `piston`, searched from `q.not_before` (or the flight's time, if later): its centre is
+/// `q.radius` above the surface and the gap reaches zero from above (see the module doc for the
+/// rules at contact, the skin and the work bound).
+pub fn toi_disk_sine(piston: &SinePiston, q: &PistonQuery) -> SineContact {
+    toi_disk_sine_counted(piston, q).0
 }
 
 /// `toi_disk_sine`, also returning the work it did.
-pub fn toi_disk_sine_counted(piston: &SinePiston, flight: Flight, gravity: f64, radius: f64, t_from: f64) -> (SineContact, SineWork) {
+pub fn toi_disk_sine_counted(piston: &SinePiston, q: &PistonQuery) -> (SineContact, SineWork) {
     let mut work = SineWork::default();
+    let PistonQuery { flight, gravity, radius, not_before } = *q;
     let gap = Gap { piston, flight, gravity, radius };
-    let t_from = t_from.max(flight.t);
+    let t_from = not_before.max(flight.t);
     let m = gravity.abs() + piston.max_accel();
 
     // Entry into the stroke: h ≥ z − R > 0 until then.

@@ -99,6 +99,47 @@ pub fn toi_disk_floor(z: f64, vz: f64, gravity: f64, contact_height: f64) -> Opt
     first_contact(z - contact_height, vz, -0.5 * gravity)
 }
 
+/// A disk's vertical flight: centre height `z` [m] and velocity `vz` [m/s] at time `t` [s].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Flight {
+    /// Reference time [s].
+    pub t: f64,
+    /// Centre height at `t` [m].
+    pub z: f64,
+    /// Vertical velocity at `t` [m/s].
+    pub vz: f64,
+}
+
+impl Flight {
+    /// Centre height at time `t` under `gravity` (along −z) [m].
+    #[inline]
+    pub fn height(&self, gravity: f64, t: f64) -> f64 {
+        let s = t - self.t;
+        self.z + self.vz * s - 0.5 * gravity * s * s
+    }
+
+    /// Vertical velocity at time `t` under `gravity` [m/s].
+    #[inline]
+    pub fn velocity(&self, gravity: f64, t: f64) -> f64 {
+        self.vz - gravity * (t - self.t)
+    }
+}
+
+/// What a piston time-of-impact query asks, for either waveform (`toi_disk_piston`,
+/// [`toi_disk_sine`](crate::sine::toi_disk_sine)): named fields instead of six positional
+/// numbers that could be swapped unnoticed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PistonQuery {
+    /// The disk's vertical flight.
+    pub flight: Flight,
+    /// Gravity g along −z [m/s²].
+    pub gravity: f64,
+    /// Disk radius [m]: contact is when the centre is this far above the surface.
+    pub radius: f64,
+    /// The search starts at the later of this [s] and the flight's time.
+    pub not_before: f64,
+}
+
 /// What the piston predictor found.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PistonContact {
@@ -110,25 +151,15 @@ pub enum PistonContact {
     Never,
 }
 
-/// First contact of a disk with the moving piston, searched segment by segment.
+/// First contact of a disk with the two-parabola piston, searched segment by segment.
 ///
-/// The disk has centre height `z` and vertical velocity `vz` at absolute time `t` [s]; contact
-/// is when its centre is `radius` above the piston surface. The search starts at the later of
-/// `t` and `not_before` and covers at most `max_segments` half-periods; the disk first has to
-/// come down to the top of the piston's stroke, which bounds the work whatever the state.
-// A pure predictor of relative state and parameters, like its siblings; the arguments are the
-// disk's flight, the box and the search budget.
-#[allow(clippy::too_many_arguments)]
-pub fn toi_disk_piston(
-    piston: &Piston,
-    t: f64,
-    z: f64,
-    vz: f64,
-    gravity: f64,
-    radius: f64,
-    not_before: f64,
-    max_segments: u32,
-) -> PistonContact {
+/// The disk flies on `q.flight`; contact is when its centre is `q.radius` above the piston
+/// surface. The search starts at the later of the flight's time and `q.not_before` and covers
+/// at most `max_segments` half-periods; the disk first has to come down to the top of the
+/// piston's stroke, which bounds the work whatever the state.
+pub fn toi_disk_piston(piston: &Piston, q: &PistonQuery, max_segments: u32) -> PistonContact {
+    let Flight { t, z, vz } = q.flight;
+    let (gravity, radius) = (q.gravity, q.radius);
     // When does the disk enter the piston's reach (centre at radius above z = 0)?
     let enter = if z - radius <= 0.0 {
         0.0
@@ -138,7 +169,7 @@ pub fn toi_disk_piston(
             None => return PistonContact::Never,
         }
     };
-    let mut start = (t + enter).max(not_before);
+    let mut start = (t + enter).max(q.not_before);
     let mut seg = piston.segment_at(start);
     for _ in 0..max_segments {
         // Disk and piston at the segment's local start, then their gap as a quadratic.

@@ -3,7 +3,7 @@
 //!
 //! Properties:
 //! - `random_small_configs_keep_every_invariant`: any valid small box (piston-lid with a static
-//!   or a moving floor, two walls, periodic), N = 1 … 60, any gravity, restitution laws,
+//!   floor or a moving one on either waveform, two walls, periodic), N = 1 … 60, any gravity, restitution laws,
 //!   roughness and TC contact time; a few thousand `step()`s with `Engine::check()` (overlaps,
 //!   containment, calendar, cells) after each one. The only acceptable failure is the
 //!   watchdog's `Error::Stall`, and only where the physics allows a stall: without the TC model
@@ -51,7 +51,7 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::Config as PtConfig;
-use vibrobox_core::{BoundaryZ, Engine, EngineConfig, Error, Neighbours, Restitution};
+use vibrobox_core::{BoundaryZ, Engine, EngineConfig, Error, Neighbours, Restitution, Waveform};
 
 /// Events per case in the invariant properties (each followed by `check()`).
 const EVENTS: u64 = 3000;
@@ -74,12 +74,21 @@ fn config(cases: u32) -> PtConfig {
 enum Kind {
     StaticFloor,
     Piston,
+    /// A piston on the sine waveform.
+    SinePiston,
     Walls,
     Periodic,
 }
 
+impl Kind {
+    /// Whether the floor is a moving piston.
+    fn moves(self) -> bool {
+        matches!(self, Kind::Piston | Kind::SinePiston)
+    }
+}
+
 fn kind() -> impl Strategy<Value = Kind> {
-    prop_oneof![Just(Kind::StaticFloor), Just(Kind::Piston), Just(Kind::Walls), Just(Kind::Periodic)]
+    prop_oneof![Just(Kind::StaticFloor), Just(Kind::Piston), Just(Kind::SinePiston), Just(Kind::Walls), Just(Kind::Periodic)]
 }
 
 fn law() -> impl Strategy<Value = Restitution> {
@@ -132,7 +141,7 @@ fn geometry(particles: impl Strategy<Value = usize>, phi: std::ops::RangeInclusi
     )
         .prop_map(|(kind, particles, d, width_d, phi, slack, amplitude, frequency)| {
             let width = width_d * d;
-            let amplitude = if kind == Kind::Piston { amplitude } else { 0.0 };
+            let amplitude = if kind.moves() { amplitude } else { 0.0 };
             let span = particles as f64 * std::f64::consts::PI * 0.25 * d * d / (width * phi);
             let min_height = if kind == Kind::Periodic { 3.0 * d } else { d };
             let height = (span - amplitude).max(min_height) * (1.0 + slack);
@@ -171,13 +180,14 @@ fn config_in(geometry: impl Strategy<Value = Geometry>) -> impl Strategy<Value =
                     width: g.width,
                     gravity,
                     boundary: match g.kind {
-                        Kind::StaticFloor | Kind::Piston => BoundaryZ::PistonLid,
+                        Kind::StaticFloor | Kind::Piston | Kind::SinePiston => BoundaryZ::PistonLid,
                         Kind::Walls => BoundaryZ::Walls,
                         Kind::Periodic => BoundaryZ::Periodic,
                     },
                     height: g.height,
                     amplitude: g.amplitude,
                     frequency: g.frequency,
+                    waveform: if g.kind == Kind::SinePiston { Waveform::Sine } else { Waveform::TwoParabola },
                     pair_law: pair,
                     piston_law: piston,
                     lid_law: lid,
@@ -189,7 +199,7 @@ fn config_in(geometry: impl Strategy<Value = Geometry>) -> impl Strategy<Value =
                     warmup_seconds: warmup,
                     measure_seconds: measure,
                     sample_interval: end / samples as f64,
-                    phase_bins: if g.kind == Kind::Piston { phase_bins } else { 0 },
+                    phase_bins: if g.kind.moves() { phase_bins } else { 0 },
                     // The last snapshot, after the end, keeps an event in the calendar for as long
                     // as the runs below step (bug D: `step()` with nothing left to happen panics).
                     snapshot_times: snaps.iter().map(|s| s * end).chain([2.0 * end]).collect(),

@@ -19,7 +19,8 @@
 use proptest::prelude::*;
 use vibrobox_core::piston::Piston;
 use vibrobox_core::toi::{
-    first_contact, toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact,
+    first_contact, toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, Flight, PistonContact,
+    PistonQuery,
 };
 use vibrobox_core::vec2::Vec2;
 
@@ -340,6 +341,12 @@ fn piston_waveform_matches_spec() {
     }
 }
 
+/// The query of a disk of radius `RADIUS` at height `z` with vertical velocity `vz` at time `t`
+/// under gravity `g`, searched from `not_before`.
+fn query(t: f64, z: f64, vz: f64, g: f64, not_before: f64) -> PistonQuery {
+    PistonQuery { flight: Flight { t, z, vz }, gravity: g, radius: RADIUS, not_before }
+}
+
 /// Runs the piston predictor the way the engine does: a search with a small budget of segments,
 /// resumed from where it stopped (the `PistonSearch` event), until it finds a contact, gives up,
 /// or has searched past `horizon` after `t` (in the engine the lid comes first then). Returns
@@ -347,7 +354,7 @@ fn piston_waveform_matches_spec() {
 fn piston_contact(p: &Piston, t: f64, z: f64, vz: f64, g: f64, budget: u32, horizon: f64) -> Option<f64> {
     let mut not_before = t;
     loop {
-        match toi_disk_piston(p, t, z, vz, g, RADIUS, not_before, budget) {
+        match toi_disk_piston(p, &query(t, z, vz, g, not_before), budget) {
             PistonContact::At(hit) => return Some(hit),
             PistonContact::Never => return None,
             PistonContact::SearchAgainAt(next) => {
@@ -442,10 +449,10 @@ proptest! {
 #[test]
 fn piston_search_budget_and_never() {
     let p = Piston::new(0.025, 20.0);
-    assert_eq!(toi_disk_piston(&p, 0.0, 0.01, 1.0, 0.0, RADIUS, 0.0, 8), PistonContact::Never);
+    assert_eq!(toi_disk_piston(&p, &query(0.0, 0.01, 1.0, 0.0, 0.0), 8), PistonContact::Never);
     let z = RADIUS - 1e-4;
     let period = p.period();
-    match toi_disk_piston(&p, 0.0, z, 0.0, 0.0, RADIUS, 0.0, 1) {
+    match toi_disk_piston(&p, &query(0.0, z, 0.0, 0.0, 0.0), 1) {
         PistonContact::SearchAgainAt(t) => assert!((t - 0.25 * period).abs() < 1e-15, "resumes at {t}"),
         other => panic!("expected the search to hand over, got {other:?}"),
     }

@@ -20,7 +20,7 @@ use proptest::test_runner::{Config, TestRng, TestRunner};
 use std::cell::RefCell;
 use vibrobox_core::piston::Piston;
 use vibrobox_core::sine::{toi_disk_sine_counted, Flight, SineContact, SinePiston, SineWork, MAX_STEPS, SKIN};
-use vibrobox_core::toi::{toi_disk_piston, PistonContact};
+use vibrobox_core::toi::{toi_disk_piston, PistonContact, PistonQuery};
 
 const TAU: f64 = std::f64::consts::TAU;
 /// Largest hidden dip of the brute-force grid [m].
@@ -257,7 +257,10 @@ impl SineCase {
     fn predict(&self, until: f64, works: &mut Vec<SineWork>) -> Found {
         let mut from = self.t_from;
         loop {
-            let (r, w) = toi_disk_sine_counted(&self.piston, self.flight, self.g, self.radius, from);
+            let (r, w) = toi_disk_sine_counted(
+                &self.piston,
+                &PistonQuery { flight: self.flight, gravity: self.g, radius: self.radius, not_before: from },
+            );
             works.push(w);
             match r {
                 SineContact::Hit(t) => return Found::Hit(t),
@@ -388,7 +391,7 @@ fn carry(p: &SinePiston, g: f64, t_start: f64, t_end: f64, flight: f64) -> (Vec<
     let radius = 1e-3;
     let (mut t, mut times, mut works) = (t_start, vec![t_start], Vec::new());
     while t < t_end {
-        let (r, w) = toi_disk_sine_counted(p, on_piston(p, t, radius, 0.0), g, radius, t);
+        let (r, w) = toi_disk_sine_counted(p, &PistonQuery { flight: on_piston(p, t, radius, 0.0), gravity: g, radius, not_before: t });
         assert_work(&w);
         works.push(w);
         let next = match r {
@@ -492,7 +495,7 @@ fn tiny_approaching_overlap_collides_at_once() {
                 let mut fl = on_piston(&p, t, radius, -u);
                 fl.z -= overlap;
                 let h0 = fl.z - radius - p.height(t);
-                let (r, w) = toi_disk_sine_counted(&p, fl, 9.8, radius, t);
+                let (r, w) = toi_disk_sine_counted(&p, &PistonQuery { flight: fl, gravity: 9.8, radius, not_before: t });
                 assert_work(&w);
                 match r {
                     SineContact::Hit(x) if h0 <= 0.0 => assert_eq!(x, t, "overlap {overlap}, u = {u}"),
@@ -521,7 +524,7 @@ fn zero_gravity() {
     let never = [(radius - 0.01, 1.01 * v), (radius + 0.01, 1.01 * v), (radius + 0.001, 1e-6), (radius + 0.001, 0.0)];
     for (z, vz) in never {
         for t in [0.0, 0.013, 0.031] {
-            let (r, w) = toi_disk_sine_counted(&p, Flight { t, z, vz }, 0.0, radius, t);
+            let (r, w) = toi_disk_sine_counted(&p, &PistonQuery { flight: Flight { t, z, vz }, gravity: 0.0, radius, not_before: t });
             assert_eq!(r, SineContact::Never, "z = {z}, vz = {vz}, t = {t}");
             assert_work(&w);
         }
@@ -530,7 +533,7 @@ fn zero_gravity() {
         let fl = Flight { t: 0.0, z: radius - d, vz: 0.0 };
         let mut from = 0.0;
         let hit = loop {
-            match toi_disk_sine_counted(&p, fl, 0.0, radius, from).0 {
+            match toi_disk_sine_counted(&p, &PistonQuery { flight: fl, gravity: 0.0, radius, not_before: from }).0 {
                 SineContact::Hit(x) => break x,
                 SineContact::SearchFrom(x) => from = x,
                 SineContact::Never => panic!("never"),
@@ -606,7 +609,7 @@ fn two_parabola_matches_brute_force_at_1e12() {
             let window = 1.25 * p.period();
             let mut not_before = t;
             let found = loop {
-                match toi_disk_piston(&p, t, z, vz, g, radius, not_before, budget) {
+                match toi_disk_piston(&p, &PistonQuery { flight: Flight { t, z, vz }, gravity: g, radius, not_before }, budget) {
                     PistonContact::At(x) => break Found::Hit(x),
                     PistonContact::Never => break Found::NoneBefore(f64::INFINITY),
                     PistonContact::SearchAgainAt(x) => {

@@ -1,7 +1,7 @@
 //! The invariants, verified in O(N) for tests and `--check-every`.
 
 use super::state::cell_at;
-use super::Engine;
+use super::{Bottom, Engine};
 use crate::calendar::Calendar;
 use crate::cells::CellGrid;
 use crate::error::{Error, Result};
@@ -9,9 +9,10 @@ use crate::init::from_axes;
 use crate::vector::Vector;
 
 impl<C: Calendar, V: Vector> Engine<C, V> {
-    /// Verifies the invariants: no overlap beyond 1e-9 d, every disk inside the box, the
-    /// calendar consistent with the disks' predictions, every disk in the cell its position
-    /// says. O(N); for tests and `--check-every`.
+    /// Verifies the invariants: no overlap beyond 1e-9 d, every disk inside the box (on the
+    /// sine piston within its predictor's skin, `sine::SKIN`, more), the calendar consistent
+    /// with the disks' predictions, every disk in the cell its position says. O(N); for tests
+    /// and `--check-every`.
     pub fn check(&self) -> Result<()> {
         let t = self.now;
         let fail = |what: String| Err(Error::Invariant { time: t, what });
@@ -35,6 +36,10 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let f = self.frame();
         // Containment.
         let piston = self.piston_height(t);
+        let skin = match self.bottom {
+            Bottom::Piston(drive) => drive.skin(),
+            _ => 0.0,
+        };
         for i in 0..self.n {
             let z = f.z[i];
             if let Some(top) = self.lid_contact {
@@ -42,7 +47,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                     return fail(format!("disk {i} above the lid by {:.3e} m", z - top));
                 }
                 let floor = piston + self.radius;
-                if z < floor - tol {
+                if z < floor - tol - skin {
                     return fail(format!("disk {i} below the piston by {:.3e} m", floor - z));
                 }
             }

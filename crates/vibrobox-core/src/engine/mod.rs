@@ -14,8 +14,9 @@
 //!      this disk's pair candidates are predicted again — its own trajectory is unchanged;
 //!    - `WallCollision`: one disk against one of the box's [`Wall`]s (the piston or floor, the
 //!      lid), all handled alike in the wall's frame, then predicted again;
-//!    - `PistonSearch`: the piston predictor searched its budget of segments without finding
-//!      the contact; it resumes from there;
+//!    - `PistonSearch`: the piston predictor searched its budget (half-periods of the two
+//!      parabolas, steps or one period of the sine) without finding the contact; it resumes
+//!      from there;
 //!    - `CellCrossing`: the disk moves to the next cell and is predicted only against the three
 //!      cells that just became adjacent (no change of trajectory, no new stamp);
 //!    - `Sample`, `Snapshot`: the observers read every disk at that time.
@@ -52,11 +53,11 @@ use crate::calendar::{Calendar, TournamentTree};
 use crate::cells::CellGrid;
 use crate::collision::Roughness;
 use crate::config::{BoundaryZ, EngineConfig, Neighbours};
+use crate::drive::Drive;
 use crate::error::{Error, Result};
 use crate::fields::Fields;
 use crate::init::{initial_state, remove_drift, Region3};
 use crate::observe::{Frame, Measurement};
-use crate::piston::Piston;
 use crate::restitution::Restitution;
 use crate::vec2::Vec2;
 use crate::vector::{Vec3, Vector};
@@ -88,8 +89,6 @@ fn cell_stretch_z(cfg: &EngineConfig, span: f64) -> f64 {
     (CELL_STRETCH_DENSITY / density).clamp(1.0, CELL_STRETCH_MAX)
 }
 
-/// Half-periods the piston predictor searches before handing over to a `PistonSearch` event.
-const PISTON_SEGMENTS_PER_SEARCH: u32 = 8;
 pub(crate) const NO_PARTNER: u32 = u32::MAX;
 
 /// The kinds of event, as the loop dispatches them.
@@ -297,7 +296,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             BoundaryZ::Walls | BoundaryZ::Periodic => (0.0, cfg.height),
         };
         let bottom = match cfg.boundary {
-            BoundaryZ::PistonLid if cfg.amplitude > 0.0 => Bottom::Piston(Piston::new(cfg.amplitude, cfg.frequency)),
+            BoundaryZ::PistonLid if cfg.amplitude > 0.0 => Bottom::Piston(Drive::new(cfg.waveform, cfg.amplitude, cfg.frequency)),
             BoundaryZ::PistonLid | BoundaryZ::Walls => Bottom::Floor(radius),
             BoundaryZ::Periodic => Bottom::Open,
         };

@@ -1,10 +1,10 @@
 //! Prediction: what each disk meets next — its best pair partner among the neighbouring
 //! cells, its next wall event, its next cell crossing — and the calendar entries that follow.
 
-use super::{Bottom, Disk, Engine, WallEvent, NO_PARTNER, PISTON_SEGMENTS_PER_SEARCH};
+use super::{Bottom, Disk, Engine, WallEvent, NO_PARTNER};
 use crate::calendar::Calendar;
 use crate::init::from_axes;
-use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact};
+use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, Flight, PistonContact, PistonQuery};
 use crate::vector::Vector;
 
 impl<C: Calendar, V: Vector> Engine<C, V> {
@@ -87,11 +87,13 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let lid = self.lid_contact.and_then(|h| toi_disk_lid(z, vz, g, h)).map(|tau| (d.t + tau, WallEvent::Lid));
         let bottom = match self.bottom {
             Bottom::Floor(c) => toi_disk_floor(z, vz, g, c).map(|tau| (d.t + tau, WallEvent::Piston)),
-            Bottom::Piston(p) => match toi_disk_piston(&p, d.t, z, vz, g, self.radius, not_before, PISTON_SEGMENTS_PER_SEARCH) {
-                PistonContact::At(t) => Some((t, WallEvent::Piston)),
-                PistonContact::SearchAgainAt(t) => Some((t, WallEvent::PistonSearch)),
-                PistonContact::Never => None,
-            },
+            Bottom::Piston(p) => {
+                match p.contact(&PistonQuery { flight: Flight { t: d.t, z, vz }, gravity: g, radius: self.radius, not_before }) {
+                    PistonContact::At(t) => Some((t, WallEvent::Piston)),
+                    PistonContact::SearchAgainAt(t) => Some((t, WallEvent::PistonSearch)),
+                    PistonContact::Never => None,
+                }
+            }
             Bottom::Open => None,
         };
         let (t, wall) = match (lid, bottom) {

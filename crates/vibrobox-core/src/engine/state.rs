@@ -5,7 +5,7 @@ use super::{Engine, NO_PARTNER};
 use crate::calendar::Calendar;
 use crate::cells::CellGrid;
 use crate::config::EngineConfig;
-use crate::piston::Piston;
+use crate::drive::Drive;
 use crate::vec2::Vec2;
 use crate::vector::Vector;
 use serde::{Deserialize, Serialize};
@@ -84,7 +84,8 @@ impl Slot {
 /// What the bottom of the box is.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Bottom {
-    Piston(Piston),
+    /// The moving piston, on either waveform.
+    Piston(Drive),
     /// A fixed floor; the disk centre touches it at this height.
     Floor(f64),
     Open,

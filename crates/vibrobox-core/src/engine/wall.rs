@@ -7,7 +7,7 @@
 //! reaches a wall is the business of the `toi` predictors, chosen by the wall's motion.
 
 use crate::collision::Roughness;
-use crate::piston::Piston;
+use crate::drive::Drive;
 use crate::restitution::Restitution;
 use crate::vec2::Vec2;
 use crate::vector::Vector;
@@ -28,7 +28,7 @@ pub enum Motion {
     /// At rest.
     Fixed,
     /// Driven by the piston's waveform (heights and velocities along +z).
-    Piston(Piston),
+    Piston(Drive),
 }
 
 /// One wall: where it faces, how it moves, how disks bounce off it.
