@@ -17,8 +17,11 @@ The cases (issue 9):
 - ``bed-2d-n1`` … ``bed-2d-n8``: the paper's bed (r(v), f = 20 Hz, A = 25 mm, g = 9.8, lid gap
   15 mm) at n = 1, 2, 4 and 8 layers: the production workload, piston, lid and TC model.
 - ``bed-3d-n2``: the same bed in 3D, n = 2 layers of spheres in a 40 mm × 40 mm box.
+- ``bed-2d-n2-sine``: the bed at n = 2 on the sine piston (``piston.waveform = "sine"``, same A
+  and f): the cost of the sine's bracketing contact predictor against the parabolas' roots.
 
-A case whose engine feature this build lacks (3D) is reported as skipped, with the reason.
+A case whose engine feature this build lacks (3D, the sine) is reported as skipped, with the
+reason.
 """
 
 from __future__ import annotations
@@ -100,7 +103,8 @@ def _gas(n: int, dimensions: int, fraction: float) -> Callable[[bool], Config]:
     return build
 
 
-def _bed(layers: float, dimensions: int) -> Callable[[bool], Config]:
+def _bed(layers: float, dimensions: int,
+         waveform: str = "two-parabola") -> Callable[[bool], Config]:
     def build(quick: bool = False) -> Config:
         system: dict[str, Any] = {"layers": layers}
         if dimensions == 3:
@@ -108,14 +112,15 @@ def _bed(layers: float, dimensions: int) -> Callable[[bool], Config]:
         return Config.from_dict({
             "seed": 1,
             "system": system,
-            "piston": {"frequency": 20.0},
+            "piston": {"frequency": 20.0, "waveform": waveform},
             # One sample per period: the time series then stays small, so bytes per particle
             # measures the engine's own state.
             "run": {"warmup_periods": 2.0 if quick else 20.0, "measure_periods": 2000.0,
                     "samples_per_period": 1, "blocks": 2},
         })
     build.__doc__ = (f"The paper's bed at n = {layers:g}, f = 20 Hz, r(v), g = 9.8"
-                     + (" (3D, 40 mm x 40 mm)." if dimensions == 3 else "."))
+                     + (" (3D, 40 mm x 40 mm)" if dimensions == 3 else "")
+                     + (", sine piston." if waveform == "sine" else "."))
     return build
 
 
@@ -136,6 +141,7 @@ CASES: dict[str, BenchCase] = {
         _case("bed-2d-n4", _bed(4.0, 2), 1_000_000, 20_000),
         _case("bed-2d-n8", _bed(8.0, 2), 1_000_000, 20_000),
         _case("bed-3d-n2", _bed(2.0, 3), 1_000_000, 20_000, needs="3d"),
+        _case("bed-2d-n2-sine", _bed(2.0, 2, "sine"), 1_000_000, 20_000, needs="sine"),
     )
 }
 
