@@ -39,9 +39,11 @@
 //!   ≥ `MAX_STEPS` × τ_min. Per call: ≤ `MAX_STEPS` + 2 gap evaluations for the stepping and
 //!   the start, ≤ 102 for the refinement.
 //! - **Refinement.** A bracket [lo, hi] with h(lo) > 0 ≥ h(hi) is refined by Newton steps from
-//!   the end with the smaller |h| (h' is exact), kept inside the bracket and at least half the
-//!   tolerance away from its ends, and a bisection after any iteration that did not halve the
-//!   bracket. The left end always keeps h > 0, so the bracket closes on a crossing *from
+//!   the end with the smaller |h| (h' is exact), each aimed a quarter of the tolerance beyond
+//!   the Newton estimate (so that once the estimate is that good the evaluation lands on the far
+//!   side of the root and the bracket closes, instead of one end creeping up on the root), kept
+//!   inside the bracket and at least half the tolerance away from its ends, and a bisection
+//!   after any iteration that did not halve the bracket. The left end always keeps h > 0, so the bracket closes on a crossing *from
 //!   above*; it stops at width 4 ε_mach (|hi| + w0) (w0 the initial width: machine precision
 //!   in t), returning hi, the first time in contact. Every two iterations halve the bracket at
 //!   least, so it takes at most 2 ⌈log2(1 / 4 ε_mach)⌉ + 2 = 102 evaluations ([`MAX_REFINE`]
@@ -298,7 +300,15 @@ fn refine(gap: &Gap, level: f64, lo: (f64, f64, f64), hi: (f64, f64, f64), work:
         let (x0, f0, d0) = if flo.abs() < fhi.abs() { (lo, flo, dlo) } else { (hi, fhi, dhi) };
         let newton = if d0 != 0.0 { x0 - f0 / d0 } else { f64::NAN };
         // Newton inside the bracket, unless the last iteration did not halve it: then bisect.
-        let mut x = if newton > lo && newton < hi && w <= 0.5 * w1 { newton } else { 0.5 * (lo + hi) };
+        // Newton from one end converges on the root from that side only and would leave the
+        // other end where it is; aimed a quarter of the tolerance beyond its estimate, the
+        // evaluation lands on the far side once the estimate is that good, and the bracket
+        // closes on the next iteration.
+        let mut x = if newton > lo && newton < hi && w <= 0.5 * w1 {
+            newton + if newton > x0 { 0.25 * tol } else { -0.25 * tol }
+        } else {
+            0.5 * (lo + hi)
+        };
         x = x.clamp(lo + 0.5 * tol, hi - 0.5 * tol);
         let (hx, dx) = gap.eval(x);
         work.refinements += 1;
