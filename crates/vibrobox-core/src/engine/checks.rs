@@ -9,10 +9,15 @@ use crate::init::from_axes;
 use crate::vector::Vector;
 
 impl<C: Calendar, V: Vector> Engine<C, V> {
-    /// Verifies the invariants: no overlap beyond 1e-9 d, every disk inside the box (on the
-    /// sine piston within its predictor's skin, `sine::SKIN`, more), the calendar consistent
-    /// with the disks' predictions, every disk in the cell its position says. O(N); for tests
-    /// and `--check-every`.
+    /// Verifies the invariants: no overlap beyond 1e-9 d, every disk inside the box, the
+    /// calendar consistent with the disks' predictions, every disk in the cell its position
+    /// says. O(N); for tests and `--check-every`.
+    ///
+    /// On the sine piston a disk may lie up to the predictor's skin (`sine::SKIN`, 1e-12 m)
+    /// further below the surface, and overlap a neighbour by up to the larger of 1e-9 d and the
+    /// skin: the sine's contacts may be reported up to half the skin below the surface, and the
+    /// disk put back onto it may then overlap, by as much, a disk resting on it, until their
+    /// collision (at once: they approach) separates them.
     pub fn check(&self) -> Result<()> {
         let t = self.now;
         let fail = |what: String| Err(Error::Invariant { time: t, what });
@@ -64,7 +69,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         for i in 0..self.n {
             g.insert(i, cell_at(&g, at(i)));
         }
-        let min2 = (self.sigma * (1.0 - 1e-9)).powi(2);
+        let min2 = if skin > 0.0 { (self.sigma - tol.max(skin)).powi(2) } else { (self.sigma * (1.0 - 1e-9)).powi(2) };
         for i in 0..self.n {
             let mut bad = None;
             let (cells, nc) = g.near_cells(g.cell_of(i));
