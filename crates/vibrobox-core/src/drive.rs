@@ -13,11 +13,11 @@
 //!   and the box's extent are the same for either.
 //! - [`Drive::contact`] answers one [`PistonQuery`] for either with a [`PistonContact`]: a
 //!   contact, a time to search again from (the engine's `PistonSearch` event), or never.
-//! - [`Drive::skin`] is how far below the surface a contact may be reported: 0 for the
-//!   parabolas, whose roots are closed-form, [`SKIN`] for the sine, whose predictor may step
-//!   over dips shallower than that and reports a disk resting on the surface once it has sunk
-//!   half of it. The engine puts such a disk back onto the sine's surface at its collision
-//!   (`engine::handlers`), so these depths never add up.
+//! - [`Drive::max_depth`] is how far below the surface a disk may lie: 0 for the parabolas,
+//!   whose roots are closed-form, 1.5 [`SKIN`] for the sine, whose predictor may step over dips
+//!   shallower than the skin, reports a disk resting on the surface once it has sunk half of
+//!   it, and never lets one sink deeper than 1.5 skins (`sine` module doc, "The depth stays
+//!   bounded"). `check()` allows that depth, and nothing else, on the sine.
 
 use crate::config::Waveform;
 use crate::piston::Piston;
@@ -105,12 +105,12 @@ impl Drive {
         }
     }
 
-    /// How far below the surface [m] a contact may be reported (module doc).
+    /// How far below the surface [m] a disk may lie (module doc).
     #[inline]
-    pub fn skin(&self) -> f64 {
+    pub fn max_depth(&self) -> f64 {
         match self {
             Drive::TwoParabola(_) => 0.0,
-            Drive::Sine(_) => SKIN,
+            Drive::Sine(_) => 1.5 * SKIN,
         }
     }
 
@@ -146,7 +146,7 @@ mod tests {
         }
         assert!((two.max_speed() - 4.0 * a * f).abs() < 1e-15);
         assert!((sine.max_speed() - std::f64::consts::PI * a * f).abs() < 1e-15);
-        assert_eq!((two.skin(), sine.skin()), (0.0, SKIN));
+        assert_eq!((two.max_depth(), sine.max_depth()), (0.0, 1.5 * SKIN));
     }
 
     #[test]

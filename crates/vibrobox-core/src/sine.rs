@@ -58,14 +58,17 @@
 //! - **Resting mode.** A disk within the skin that does not separate measurably (h ≤ ε at
 //!   s + h'/M: resting on the piston, or a bounce too small to open the gap beyond the skin)
 //!   has no crossing from above to report: the gap either opens later or sinks. With
-//!   h_b = min(h(s), 0), the same stepping then keeps h > h_b − ε and brackets h ≤ λ = h_b − ε/2;
-//!   it returns to the ordinary search as soon as a step lands where the gap has opened
-//!   (h > ε). A disk pushed by the piston (h'' < 0) is thus reported in contact when it has sunk
-//!   ε/2 below its start, at least √(ε/M) later: successive predictions of a disk carried by
-//!   the piston always advance, and a disk left behind (h'' > 0, the piston decelerating faster
-//!   than g) lifts off and its next contact is found as usual. (A wall law that leaves such a
-//!   disk at the piston's velocity, r = 0, lets it sink by up to ε/2 more per contact; an engine
-//!   may put it back on the surface.)
+//!   h_b = max(min(h(s), 0), −ε/2), the same stepping then keeps h > h_b − ε and brackets
+//!   h ≤ λ = h_b − ε/2; it returns to the ordinary search as soon as a step lands where the gap
+//!   has opened (h > ε). A disk pushed by the piston (h'' < 0) is thus reported in contact when
+//!   it has sunk ε/2 below its start, at least √(ε/M) later: successive predictions of a disk
+//!   carried by the piston always advance, and a disk left behind (h'' > 0, the piston
+//!   decelerating faster than g) lifts off and its next contact is found as usual.
+//! - **The depth stays bounded.** The sinking stops at λ = −ε: a disk bounced there starts its
+//!   next search at h(s) ≈ −ε, where h_b is −ε/2 again, not its start, so its next contact is
+//!   at −ε too, not deeper, however many contacts follow. So a disk never lies deeper than the
+//!   floor of the stepping, 1.5 ε, below the surface, without being moved: an engine need not
+//!   put it back onto the surface (which would press it into a disk resting on it).
 //!
 //! ε = [`SKIN`] = 1e-12 m: far above the rounding of h (a few 1e-18 m for lengths of cm, still
 //! < 1e-15 m for lengths of metres) and far below any length the model resolves.
@@ -250,7 +253,8 @@ pub fn toi_disk_sine_counted(piston: &SinePiston, q: &PistonQuery) -> (SineConta
         a = start + d0 / m;
         (ha, da) = gap.eval(a);
         resting = ha <= SKIN;
-        let base = h0.min(0.0);
+        // The sinking stops at −ε (module doc, "The depth stays bounded").
+        let base = h0.min(0.0).max(-0.5 * SKIN);
         (level, floor) = if resting { (base - 0.5 * SKIN, base - SKIN) } else { (0.0, -SKIN) };
     }
 

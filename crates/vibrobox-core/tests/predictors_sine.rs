@@ -60,8 +60,8 @@ enum Depth {
 
 /// What the brute force found: the dips of the gap in time order, up to and including the
 /// first deep one, and for a start at contact that is not approaching (gap ≤ ε, opening) the
-/// first time the gap sinks to `sink_level` = min(gap, 0) − ε/2 (the predictor's resting-mode
-/// contact, module doc of `sine`).
+/// first time the gap sinks to `sink_level` = max(min(gap, 0), −ε/2) − ε/2 (the predictor's
+/// resting-mode contact, module doc of `sine`).
 struct Brute {
     dips: Vec<(f64, Depth)>,
     sink: Option<f64>,
@@ -291,7 +291,7 @@ impl SineCase {
     /// The resting-mode level for a start at contact (within ε) that is not approaching.
     fn sink_level(&self) -> Option<f64> {
         let (g0, s0) = (self.gap()(self.t_from), self.slope()(self.t_from));
-        (g0 <= SKIN && s0 >= 0.0).then(|| g0.min(0.0) - 0.5 * SKIN)
+        (g0 <= SKIN && s0 >= 0.0).then(|| g0.min(0.0).max(-0.5 * SKIN) - 0.5 * SKIN)
     }
 }
 

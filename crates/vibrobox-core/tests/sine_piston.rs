@@ -4,12 +4,15 @@
 //! - **A bed resting on the sine** at Γ = (A/2)(2πf)²/g = 0.95 (the piston never accelerates
 //!   downwards faster than g: the bed stays on it) and 1.05 (it lifts off briefly every
 //!   period), in 2D and 3D, runs 300 periods: no stall (the watchdog), no overlap, no disk
-//!   below the piston by more than the predictor's skin (`check()` every 2000 events, and the
-//!   frames read independently); and the piston carries the bed's weight (momentum balance).
+//!   below the piston by more than 1.5 times the predictor's skin (`check()` every 2000 events,
+//!   and the frames read independently); and the piston carries the bed's weight (momentum
+//!   balance).
 //!   This is the predictor's hardest case: disks at contact with the surface, carried by it,
 //!   for hundreds of periods.
 //! - **At contact and separating is not a new collision**: a disk the sine piston bounced is
-//!   put back onto its surface and is not met by it again at the same time.
+//!   bounced where it is (never moved) and is not met by it again at the same time.
+//! - **The depth stays bounded** without the TC model: a disk carried by the sine, and a
+//!   stack collapsing onto it (regressions).
 //! - **Momentum and energy balances** of the paper's bed on the sine, 2D and 3D (as
 //!   `balances.rs` and `spheres.rs` for the two parabolas).
 //! - **Dimensional analysis** at g = 0 with constant r (paper Fig. 4(a)): the sine's peak speed
@@ -83,10 +86,11 @@ fn resting_bed(gamma: f64, dims: u8) -> EngineConfig {
 }
 
 /// Every particle of `f` above the piston: its centre at least a radius above the surface, less
-/// the predictor's skin and check()'s tolerance of 1e-9 d. Returns the lowest gap found [m].
+/// the predictor's depth bound 1.5 ε (`sine` module doc) and check()'s tolerance of 1e-9 d.
+/// Returns the lowest gap found [m].
 fn lowest_gap(f: &Frame, radius: f64, diameter: f64) -> f64 {
     let gap = f.z.iter().map(|z| z - radius - f.piston_z).fold(f64::INFINITY, f64::min);
-    assert!(gap >= -SKIN - 1e-9 * diameter, "at t = {}: a particle {:.3e} m below the piston surface", f.time, -gap);
+    assert!(gap >= -1.5 * SKIN - 1e-9 * diameter, "at t = {}: a particle {:.3e} m below the piston surface", f.time, -gap);
     gap
 }
 
@@ -140,30 +144,29 @@ fn a_bed_resting_on_the_sine_runs_300_periods() {
 
 // ----- at contact and separating is not a new collision --------------------------------------
 
-/// After every collision with the sine piston the disk stands on the surface (put back there
-/// if the predictor found it within its skin below), moving away from it, and the piston does
-/// not meet it again at the same time: 2 × 10⁵ events of the paper's bed on the sine.
+/// After every collision with the sine piston the disk is where its flight brought it (it is
+/// bounced, not moved), within the predictor's depth bound of the surface, moving away from
+/// it, and the piston does not meet it again at the same time: 2 × 10⁵ events of the paper's
+/// bed on the sine.
 #[test]
-fn a_disk_bounced_by_the_sine_is_on_its_surface_and_not_hit_again_at_once() {
+fn a_disk_bounced_by_the_sine_separates_and_is_not_hit_again_at_once() {
     let cfg = sine(EngineConfig::paper_bed(2.0));
     let radius = 0.5 * cfg.diameter;
     let mut e = Engine::new(cfg.clone()).unwrap();
     let mut last_hit = vec![f64::NEG_INFINITY; cfg.particles];
     let mut hits = 0;
+    let w = 2.0 * PI * cfg.frequency;
     for k in 0..scaled(200_000) {
+        let before = e.disks().to_vec();
         let ev = e.step().unwrap_or_else(|err| panic!("event {k}: {err}"));
         if let EventKind::WallCollision { i, wall: WallId::Piston } = ev {
             let t = e.time();
             let d = e.disks()[i];
-            let surface = e.piston_height(t);
-            let w = 2.0 * PI * cfg.frequency;
+            let (flown, _) = before[i].at(t, cfg.gravity);
+            assert_eq!(d.pos.z.to_bits(), flown.z.to_bits(), "event {k}: disk {i} was moved");
+            let gap = d.pos.z - e.piston_height(t) - radius;
+            assert!(gap >= -1.5 * SKIN && gap <= SKIN, "event {k}: disk {i} collided {gap:e} m from its contact height");
             let piston_speed = 0.5 * cfg.amplitude * w * (w * t).sin();
-            assert!(
-                d.t == t && d.pos.z >= surface + radius,
-                "event {k}: disk {i} at {:e} m from its contact height",
-                d.pos.z - surface - radius
-            );
-            assert!(d.pos.z - surface - radius <= 1e-15, "event {k}: disk {i} moved {:e} m off the surface", d.pos.z - surface - radius);
             assert!(d.vel.z > piston_speed - 1e-9, "event {k}: disk {i} not separating: {} vs piston {piston_speed}", d.vel.z);
             assert!(t > last_hit[i], "event {k}: disk {i} hit twice at t = {t}");
             last_hit[i] = t;
@@ -176,12 +179,12 @@ fn a_disk_bounced_by_the_sine_is_on_its_surface_and_not_hit_again_at_once() {
 /// A disk carried by the sine without the TC model (regression: the depths of the skin must
 /// not add up). One disk at rest on a piston at Γ = 0.5 (f = 50 Hz, A = 50 µm), r = 0.5,
 /// t_c = 0: its bounces shrink until they no longer open the gap beyond the predictor's skin,
-/// and from then on each contact is reported once the disk has sunk half the skin below its
-/// start (`sine` module doc, resting mode), about every 0.5 µs. Without being put back onto
-/// the surface at each collision it would sink by up to ε/2 = 5e-13 m per contact, by 4e-10 m
-/// after the first thousand events (measured so, with the put-back disabled): check() and the
-/// frames find it below the piston. With it, the disk stays within the skin of the surface for
-/// all 10⁵ contacts, and time advances (no stall).
+/// and from then on each contact is reported once the disk has sunk half the skin below where
+/// its search started (`sine` module doc, resting mode), about every 0.5 µs. Measured with the
+/// sinking not stopped at −ε (h_b = min(h(s), 0) instead of max(min(h(s), 0), −ε/2)) the disk
+/// sinks by ε/2 = 5e-13 m per contact, 4e-10 m after the first thousand events, where check()
+/// and the frames find it below the piston. As it is, the disk stays within 1.5 ε of the
+/// surface for all 10⁵ contacts, and time advances (no stall).
 #[test]
 fn a_disk_carried_by_the_sine_without_the_tc_model_does_not_sink() {
     let w = 2.0 * PI * 50.0;
@@ -212,6 +215,38 @@ fn a_disk_carried_by_the_sine_without_the_tc_model_does_not_sink() {
     eprintln!("t = {}, {c:?}", e.time());
     assert!(c.piston_collisions > events / 3, "{c:?}");
     assert!(e.time() > 1e-3, "time stands still: t = {} after {} piston collisions", e.time(), c.piston_collisions);
+}
+
+/// A stack collapsing on the sine without the TC model (regression, found by
+/// `fuzz_engine.rs`): 9 disks in a box 3 diameters wide on a nearly still sine piston (A = 1 µm,
+/// 5 Hz), r = 0.33 between disks, t_c = 0, dropped from rest. The columns collapse inelastically
+/// onto the piston. When the engine put a disk the piston bounced back onto its surface, that
+/// disk pressed, each time by as much as it had sunk (up to half the skin), into the disk
+/// resting on it: check() found them overlapping by 2.09e-12 m after 376 events, and the
+/// overlap grew to 1.5e-9 m over 2 × 10⁵ events. Bounced where it is, the disk presses into
+/// nothing: no overlap beyond 1e-9 d (check() allows no more on the sine than elsewhere), and
+/// every disk within 1.5 ε of the surface. Every event is checked; the watchdog may stop the
+/// collapse (without the TC model that is physics).
+#[test]
+fn a_stack_collapsing_on_the_sine_without_the_tc_model_keeps_the_invariants() {
+    let json = r#"{"seed":12730025981106,"particles":9,"diameter":0.002,"mass":0.00003,"width":0.006,"gravity":9.8,
+        "boundary":"piston-lid","height":0.04096724047718027,"amplitude":1e-6,"frequency":5.0,"waveform":"sine",
+        "pair_law":{"law":"constant","restitution":0.32931839746591574},"piston_law":{"law":"constant","restitution":1.0},
+        "lid_law":{"law":"constant","restitution":1.0},"pair_tangential_restitution":-1.0,"piston_tangential_restitution":-1.0,
+        "lid_tangential_restitution":-1.0,"contact_time":0.0,"initial_speed":0.0,"warmup_seconds":0.0,
+        "measure_seconds":0.11991095576821206,"sample_interval":0.029977738942053016,"phase_bins":0,
+        "snapshot_times":[0.23982191153642413],"profile_bins":1,"blocks":2,"watchdog_events":1000,"watchdog_seconds":1e-9,
+        "neighbours":"cells","velocity_bands":1,"velocity_bins":2}"#;
+    let cfg = EngineConfig::from_json(json).unwrap();
+    let mut e = Engine::new(cfg).unwrap();
+    for k in 0..3000 {
+        match e.step() {
+            Ok(_) => e.check().unwrap_or_else(|err| panic!("event {k}: {err}")),
+            Err(vibrobox_core::Error::Stall { .. }) => break,
+            Err(err) => panic!("event {k}: {err}"),
+        }
+    }
+    assert!(e.counters().piston_collisions > 0);
 }
 
 // ----- momentum and energy balances -----------------------------------------------------------

@@ -13,11 +13,10 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     /// calendar consistent with the disks' predictions, every disk in the cell its position
     /// says. O(N); for tests and `--check-every`.
     ///
-    /// On the sine piston a disk may lie up to the predictor's skin (`sine::SKIN`, 1e-12 m)
-    /// further below the surface, and overlap a neighbour by up to the larger of 1e-9 d and the
-    /// skin: the sine's contacts may be reported up to half the skin below the surface, and the
-    /// disk put back onto it may then overlap, by as much, a disk resting on it, until their
-    /// collision (at once: they approach) separates them.
+    /// On the sine piston a disk may lie up to 1.5 times the predictor's skin (`sine::SKIN`,
+    /// 1e-12 m) further below the surface (`Drive::max_depth`): the sine's predictor reports a
+    /// disk resting on the surface once it has sunk half the skin, and keeps every disk within
+    /// 1.5 skins of it (`sine` module doc, "The depth stays bounded").
     pub fn check(&self) -> Result<()> {
         let t = self.now;
         let fail = |what: String| Err(Error::Invariant { time: t, what });
@@ -41,8 +40,8 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let f = self.frame();
         // Containment.
         let piston = self.piston_height(t);
-        let skin = match self.bottom {
-            Bottom::Piston(drive) => drive.skin(),
+        let depth = match self.bottom {
+            Bottom::Piston(drive) => drive.max_depth(),
             _ => 0.0,
         };
         for i in 0..self.n {
@@ -52,7 +51,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                     return fail(format!("disk {i} above the lid by {:.3e} m", z - top));
                 }
                 let floor = piston + self.radius;
-                if z < floor - tol - skin {
+                if z < floor - tol - depth {
                     return fail(format!("disk {i} below the piston by {:.3e} m", floor - z));
                 }
             }
@@ -69,7 +68,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         for i in 0..self.n {
             g.insert(i, cell_at(&g, at(i)));
         }
-        let min2 = if skin > 0.0 { (self.sigma - tol.max(skin)).powi(2) } else { (self.sigma * (1.0 - 1e-9)).powi(2) };
+        let min2 = (self.sigma * (1.0 - 1e-9)).powi(2);
         for i in 0..self.n {
             let mut bad = None;
             let (cells, nc) = g.near_cells(g.cell_of(i));
