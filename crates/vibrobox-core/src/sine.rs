@@ -254,7 +254,7 @@ pub fn toi_disk_sine_counted(piston: &SinePiston, q: &PistonQuery) -> (SineConta
         (ha, da) = gap.eval(a);
         resting = ha <= SKIN;
         // The sinking stops at −ε (module doc, "The depth stays bounded").
-        let base = h0.min(0.0).max(-0.5 * SKIN);
+        let base = h0.clamp(-0.5 * SKIN, 0.0);
         (level, floor) = if resting { (base - 0.5 * SKIN, base - SKIN) } else { (0.0, -SKIN) };
     }
 

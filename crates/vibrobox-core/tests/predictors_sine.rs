@@ -291,7 +291,7 @@ impl SineCase {
     /// The resting-mode level for a start at contact (within ε) that is not approaching.
     fn sink_level(&self) -> Option<f64> {
         let (g0, s0) = (self.gap()(self.t_from), self.slope()(self.t_from));
-        (g0 <= SKIN && s0 >= 0.0).then(|| g0.min(0.0).max(-0.5 * SKIN) - 0.5 * SKIN)
+        (g0 <= SKIN && s0 >= 0.0).then(|| g0.clamp(-0.5 * SKIN, 0.0) - 0.5 * SKIN)
     }
 }
 

@@ -165,7 +165,7 @@ fn a_disk_bounced_by_the_sine_separates_and_is_not_hit_again_at_once() {
             let (flown, _) = before[i].at(t, cfg.gravity);
             assert_eq!(d.pos.z.to_bits(), flown.z.to_bits(), "event {k}: disk {i} was moved");
             let gap = d.pos.z - e.piston_height(t) - radius;
-            assert!(gap >= -1.5 * SKIN && gap <= SKIN, "event {k}: disk {i} collided {gap:e} m from its contact height");
+            assert!((-1.5 * SKIN..=SKIN).contains(&gap), "event {k}: disk {i} collided {gap:e} m from its contact height");
             let piston_speed = 0.5 * cfg.amplitude * w * (w * t).sin();
             assert!(d.vel.z > piston_speed - 1e-9, "event {k}: disk {i} not separating: {} vs piston {piston_speed}", d.vel.z);
             assert!(t > last_hit[i], "event {k}: disk {i} hit twice at t = {t}");
