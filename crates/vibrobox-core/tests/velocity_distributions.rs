@@ -218,3 +218,59 @@ fn bad_observer_settings_name_their_field() {
     let m = key(EngineConfig { velocity_bands: 0, ..base });
     assert!(m.starts_with("velocity_bands = 0: must be in 1..=1000"), "{m}");
 }
+
+/// The same equilibrium in 3D, through the 3D engine: 400 elastic spheres at volume fraction
+/// 0.2 in a periodic cube, g = 0, 4 s in 20 blocks. D = 3(N − 1) degrees of freedom, so each
+/// of the three components has kurtosis 3D/(D + 2) and a₂ = −2/(D + 2) (module doc), within
+/// three block errors; the histograms integrate to one; the fields (averaged over y, per
+/// volume) sum to N, carry no mean flow and show k_B T = (2/3) × the kinetic energy per sphere
+/// in every diagonal component.
+#[test]
+fn an_elastic_gas_of_spheres_has_the_microcanonical_maxwellian() {
+    let cfg = EngineConfig {
+        warmup_seconds: 0.05,
+        measure_seconds: 4.0,
+        sample_interval: 0.005,
+        blocks: 20,
+        velocity_histograms: true,
+        fields: vec![4, 4],
+        ..EngineConfig::elastic_periodic_3d(400, 0.2)
+    };
+    let mut e = vibrobox_core::Engine3d::new_3d(cfg.clone()).unwrap();
+    e.run().unwrap();
+    let s = e.summary();
+    let dof = 3.0 * (400.0 - 1.0);
+    let kurtosis = 3.0 * dof / (dof + 2.0);
+    for k in ["kurtosis_vx", "kurtosis_vy", "kurtosis_vz"] {
+        let (v, err) = (s[k], s[&format!("{k}_err")]);
+        eprintln!("{k} = {v} ± {err} (reference {kurtosis})");
+        assert!(err > 0.0 && (v - kurtosis).abs() < 3.0 * err, "{k} = {v} ± {err}, reference {kurtosis}");
+    }
+    let a2 = -2.0 / (dof + 2.0);
+    let (v, err) = (s["sonine_a2"], s["sonine_a2_err"]);
+    eprintln!("a2 = {v} ± {err} (reference {a2})");
+    assert!(err > 0.0 && (v - a2).abs() < 3.0 * err, "a2 = {v} ± {err}, reference {a2}");
+    let t = e.velocity_table().unwrap();
+    for band in -1..4 {
+        for c in ["vx", "vy", "vz", "speed"] {
+            let rows = group(&t, band, c);
+            assert_eq!(rows.len(), 160);
+            let integral: f64 = rows.iter().map(|&r| t.density[r] * (t.v_hi[r] - t.v_lo[r])).sum();
+            assert!((integral - 1.0).abs() < 1e-12, "band {band} {c}: {integral}");
+        }
+    }
+    let f = e.field_table().unwrap();
+    let volume = cfg.width / 4.0 * cfg.depth * cfg.height / 4.0;
+    let total: f64 = col(&f, "density").iter().map(|d| d * volume).sum();
+    assert!((total - 400.0).abs() < 1e-12 * 400.0, "{total}");
+    for k in ["vx", "vy", "vz"] {
+        let p: f64 = col(&f, "density").iter().zip(col(&f, k)).map(|(d, u)| d * volume * u).sum();
+        assert!(p.abs() < 1e-10, "{k}: {p}");
+    }
+    let kt = 2.0 / 3.0 * s["temperature"];
+    for k in ["temperature_xx", "temperature_yy", "temperature_zz"] {
+        for (v, err) in col(&f, k).iter().zip(col(&f, &format!("{k}_err"))) {
+            assert!((v - kt).abs() < 5.0 * err, "{k} = {v} ± {err}, k_B T {kt}");
+        }
+    }
+}
