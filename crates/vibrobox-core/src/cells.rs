@@ -13,8 +13,9 @@
 //! - A disk leaving its cell is an event (a *cell crossing*, predicted by `toi_disk_cell_*`);
 //!   on it, the disk moves to the next cell and is predicted only against the row or column of
 //!   cells that just became adjacent.
-//! - In x (and y) the grid is periodic (nx ≥ 3, so the 3 × 3 block never repeats a cell); in z it is
-//!   periodic only when the box is. A disk that flies across the periodic face keeps its
+//! - In x (and y) the grid is periodic (nx ≥ 3, so the 3 × 3 block never repeats a cell) unless
+//!   the box has side walls there (`with_closed_sides`); in z it is periodic only when the box
+//!   is. Along a closed axis the outer faces are infinite and the block is cut at the ends. A disk that flies across the periodic face keeps its
 //!   unwrapped coordinate until its next collision; `image_x`/`image_y`/`image_z` count the
 //!   wraps so the cell's faces can be written in that disk's own frame.
 //! - Crossing directions: ±1 along x, ±2 along z, ±3 along y.
@@ -63,6 +64,9 @@ pub struct CellGrid {
     pub image_y: Vec<i32>,
     /// Whether the grid has a y axis.
     three_d: bool,
+    /// Whether x (resp. y) is closed by side walls instead of periodic.
+    closed_x: bool,
+    closed_y: bool,
 }
 
 /// The faces of one cell in a particle's own frame, along x, y, z: [lo, hi) on each axis.
@@ -132,7 +136,17 @@ impl CellGrid {
             image_z: if periodic_z { vec![0; particles] } else { Vec::new() },
             image_y: if three_d { vec![0; particles] } else { Vec::new() },
             three_d,
+            closed_x: false,
+            closed_y: false,
         }
+    }
+
+    /// The same grid closed by side walls along x and/or y (no wrap there: the outer faces are
+    /// infinite and the neighbour blocks stop at the ends).
+    pub fn with_closed_sides(mut self, x: bool, y: bool) -> Self {
+        self.closed_x = x;
+        self.closed_y = y && self.three_d;
+        self
     }
 
     /// Number of cells.
@@ -252,14 +266,32 @@ impl CellGrid {
             }
         }
         let xhi = if ix == self.nx - 1 { (self.image_x[i] as f64 + 1.0) * self.width } else { x0 + self.cell_w };
+        let (mut xlo, mut xhi) = (x0, xhi);
+        if self.closed_x {
+            if ix == 0 {
+                xlo = f64::NEG_INFINITY;
+            }
+            if ix == self.nx - 1 {
+                xhi = f64::INFINITY;
+            }
+        }
         let (ylo, yhi) = if self.three_d {
             let y0 = iy as f64 * self.cell_d + self.image_y[i] as f64 * self.depth;
             let yhi = if iy == self.ny - 1 { (self.image_y[i] as f64 + 1.0) * self.depth } else { y0 + self.cell_d };
-            (y0, yhi)
+            let (mut ylo, mut yhi) = (y0, yhi);
+            if self.closed_y {
+                if iy == 0 {
+                    ylo = f64::NEG_INFINITY;
+                }
+                if iy == self.ny - 1 {
+                    yhi = f64::INFINITY;
+                }
+            }
+            (ylo, yhi)
         } else {
             (f64::NEG_INFINITY, f64::INFINITY)
         };
-        Faces { lo: [x0, ylo, zlo], hi: [xhi, yhi, zhi] }
+        Faces { lo: [xlo, ylo, zlo], hi: [xhi, yhi, zhi] }
     }
 
     /// Moves disk `i` one cell along x (`dir` = ±1), z (±2) or y (±3), wrapping where periodic.
@@ -343,8 +375,8 @@ impl CellGrid {
     #[inline]
     pub fn near_cells(&self, c: usize) -> ([u32; 27], usize) {
         let [ix, iy, iz] = self.coords(c).map(|k| k as isize);
-        let (cols, ncols) = Self::offsets(ix, self.nx);
-        let (deps, ndeps) = Self::offsets(iy, self.ny);
+        let (cols, ncols) = Self::axis_offsets(ix, self.nx, self.closed_x);
+        let (deps, ndeps) = Self::axis_offsets(iy, self.ny, self.closed_y);
         let (rows, nrows) = if self.periodic_z {
             Self::offsets(iz, self.nz)
         } else {
@@ -371,6 +403,24 @@ impl CellGrid {
         (out, k)
     }
 
+    /// The indices i − 1, i, i + 1 along an axis of n cells: modulo n when periodic, those
+    /// inside [0, n) when closed.
+    #[inline]
+    fn axis_offsets(i: isize, n: usize, closed: bool) -> ([usize; 3], usize) {
+        if !closed {
+            return Self::offsets(i, n);
+        }
+        let mut out = [0usize; 3];
+        let mut k = 0;
+        for j in i - 1..=i + 1 {
+            if j >= 0 && (j as usize) < n {
+                out[k] = j as usize;
+                k += 1;
+            }
+        }
+        (out, k)
+    }
+
     /// The distinct periodic indices i − 1, i, i + 1 modulo n.
     #[inline]
     fn offsets(i: isize, n: usize) -> ([usize; 3], usize) {
@@ -390,12 +440,16 @@ impl CellGrid {
     pub fn new_near_cells(&self, c: usize, dir: i8) -> ([u32; 9], usize) {
         let [ix, iy, iz] = self.coords(c).map(|k| k as isize);
         // The depths of the block: just iy in 2D.
-        let (deps, ndeps) = if self.three_d { Self::offsets(iy, self.ny) } else { ([0, 0, 0], 1) };
+        let (deps, ndeps) = if self.three_d { Self::axis_offsets(iy, self.ny, self.closed_y) } else { ([0, 0, 0], 1) };
         let mut out = [0u32; 9];
         let mut k = 0;
         match dir {
             1 | -1 => {
-                let col = self.wrap_x(ix + dir as isize);
+                let far = ix + dir as isize;
+                if self.closed_x && (far < 0 || far >= self.nx as isize) {
+                    return (out, 0);
+                }
+                let col = self.wrap_x(far);
                 for dz in -1..=1 {
                     if let Some(r) = self.row(iz + dz) {
                         for &dep in &deps[..ndeps] {
@@ -406,8 +460,12 @@ impl CellGrid {
                 }
             }
             3 | -3 => {
-                let dep = wrap_one(iy + (dir / 3) as isize, self.ny);
-                let (cols, ncols) = Self::offsets(ix, self.nx);
+                let far = iy + (dir / 3) as isize;
+                if self.closed_y && (far < 0 || far >= self.ny as isize) {
+                    return (out, 0);
+                }
+                let dep = wrap_one(far, self.ny);
+                let (cols, ncols) = Self::axis_offsets(ix, self.nx, self.closed_x);
                 for dz in -1..=1 {
                     if let Some(r) = self.row(iz + dz) {
                         for &col in &cols[..ncols] {
@@ -421,7 +479,11 @@ impl CellGrid {
                 if let Some(r) = self.row(iz + (dir / 2) as isize) {
                     for &dep in &deps[..ndeps] {
                         for dx in -1..=1 {
-                            out[k] = self.index(self.wrap_x(ix + dx), dep, r) as u32;
+                            let col = ix + dx;
+                            if self.closed_x && (col < 0 || col >= self.nx as isize) {
+                                continue;
+                            }
+                            out[k] = self.index(self.wrap_x(col), dep, r) as u32;
                             k += 1;
                         }
                     }
@@ -491,6 +553,9 @@ impl CellGrid {
             if len != want {
                 return Err(format!("cell grid: {name} has {len} entries, expected {want}"));
             }
+        }
+        if (self.closed_x && links.image_x.iter().any(|&k| k != 0)) || (self.closed_y && links.image_y.iter().any(|&k| k != 0)) {
+            return Err("cell grid: periodic wraps along an axis closed by side walls".into());
         }
         let in_range = |name: &str, v: &[u32]| match v.iter().position(|&k| k != NONE && k as usize >= n) {
             Some(i) => Err(format!("cell grid: {name}[{i}] = {} is not a disk index (N = {n})", v[i])),

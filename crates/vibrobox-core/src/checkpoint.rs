@@ -234,7 +234,11 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         }
         e.grid.restore(s.cells).map_err(Error::Checkpoint)?;
         let c = s.counters;
-        let collisions = c.pair_collisions.checked_add(c.piston_collisions).and_then(|x| x.checked_add(c.lid_collisions));
+        let collisions = c
+            .pair_collisions
+            .checked_add(c.piston_collisions)
+            .and_then(|x| x.checked_add(c.lid_collisions))
+            .and_then(|x| x.checked_add(c.side_collisions));
         if !collisions.is_some_and(|k| k <= c.events)
             || c.samples > c.events
             || c.cell_crossings > c.events
@@ -326,6 +330,7 @@ fn check_slot<C: Calendar, V: Vector>(e: &Engine<C, V>, i: usize, s: &Slot, stam
         WallEvent::Lid => e.lid_contact.is_some(),
         WallEvent::Piston => !matches!(e.bottom, crate::engine::Bottom::Open),
         WallEvent::PistonSearch => matches!(e.bottom, crate::engine::Bottom::Piston(_)),
+        WallEvent::Side(id) => id.is_side() && e.walls[id as usize].is_some(),
     };
     if !wall_ok {
         return Err(format!("wall event {:?} at {} s does not exist in this box", s.wall, s.wall_time));

@@ -22,6 +22,22 @@ pub enum BoundaryZ {
     Periodic,
 }
 
+/// What closes the box along a horizontal axis (x, or y in 3D).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundarySide {
+    /// Periodic (the paper's box, and the default).
+    #[default]
+    Periodic,
+    /// Two fixed side walls, at 0 and at the box's extent along the axis, with the law
+    /// `side_law`.
+    Walls,
+}
+
+fn is_periodic(b: &BoundarySide) -> bool {
+    *b == BoundarySide::Periodic
+}
+
 /// How pair predictions find their candidates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -64,6 +80,19 @@ pub struct EngineConfig {
     pub gravity: f64,
     /// What closes the box in z.
     pub boundary: BoundaryZ,
+    /// What closes it along x (periodic by default; omitted from the JSON when periodic).
+    #[serde(default, skip_serializing_if = "is_periodic")]
+    pub boundary_x: BoundarySide,
+    /// What closes it along y in 3D (periodic by default; omitted from the JSON when periodic).
+    #[serde(default, skip_serializing_if = "is_periodic")]
+    pub boundary_y: BoundarySide,
+    /// Restitution law of the side walls (required when there are side walls; omitted from
+    /// the JSON when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side_law: Option<Restitution>,
+    /// Tangential restitution of disk–side wall collisions (−1 = smooth, the default).
+    #[serde(default = "smooth", skip_serializing_if = "is_smooth")]
+    pub side_tangential_restitution: f64,
     /// Lid height above the piston's highest position (piston-lid), or box height [m].
     pub height: f64,
     /// Piston peak-to-peak amplitude A [m] (piston-lid only; 0 = static floor).
@@ -241,6 +270,9 @@ fn is_default_velocity_bins(n: &usize) -> bool {
 fn smooth() -> f64 {
     -1.0
 }
+fn is_smooth(b: &f64) -> bool {
+    *b == -1.0
+}
 fn default_profile_bins() -> usize {
     50
 }
@@ -287,6 +319,11 @@ fn tangential(key: &str, v: f64) -> Result<()> {
 }
 
 impl EngineConfig {
+    /// Whether the box has side walls along x or y.
+    pub fn has_side_walls(&self) -> bool {
+        self.boundary_x == BoundarySide::Walls || self.boundary_y == BoundarySide::Walls
+    }
+
     /// Parses the JSON form (what the Python package sends).
     pub fn from_json(text: &str) -> Result<Self> {
         let cfg: EngineConfig = serde_json::from_str(text).map_err(|e| Error::config("engine config", "(JSON)", &e.to_string()))?;
@@ -311,6 +348,10 @@ impl EngineConfig {
             width,
             gravity: 9.8,
             boundary: BoundaryZ::PistonLid,
+            boundary_x: BoundarySide::Periodic,
+            boundary_y: BoundarySide::Periodic,
+            side_law: None,
+            side_tangential_restitution: -1.0,
             height: layers * d + 0.015,
             amplitude: 0.025,
             frequency: f,
@@ -513,6 +554,18 @@ impl EngineConfig {
         tangential("pair_tangential_restitution", self.pair_tangential_restitution)?;
         tangential("piston_tangential_restitution", self.piston_tangential_restitution)?;
         tangential("lid_tangential_restitution", self.lid_tangential_restitution)?;
+        tangential("side_tangential_restitution", self.side_tangential_restitution)?;
+        if self.dimensions == 2 && self.boundary_y != BoundarySide::Periodic {
+            return Err(Error::config("boundary_y", "walls", "must be periodic (absent) in 2D: a 2D box has no y axis"));
+        }
+        match (self.has_side_walls(), &self.side_law) {
+            (true, None) => return Err(Error::config("side_law", "(none)", "a box with side walls needs their restitution law")),
+            (true, Some(law)) => law.validate("side_law")?,
+            (false, Some(_)) => {
+                return Err(Error::config("side_law", "(given)", "only for a box with side walls (boundary_x or boundary_y = walls)"))
+            }
+            (false, None) => {}
+        }
         non_negative("contact_time", self.contact_time, "s")?;
         non_negative("initial_speed", self.initial_speed, "m/s")?;
         non_negative("warmup_seconds", self.warmup_seconds, "s")?;

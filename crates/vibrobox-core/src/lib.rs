@@ -34,7 +34,7 @@ pub mod vector;
 pub mod velocities;
 
 pub use calendar::{Calendar, ReferenceHeap, TournamentTree};
-pub use config::{BoundaryZ, EngineConfig, Limit, Neighbours, LIMITS, MAX_AREA_FRACTION, MAX_VOLUME_FRACTION};
+pub use config::{BoundarySide, BoundaryZ, EngineConfig, Limit, Neighbours, LIMITS, MAX_AREA_FRACTION, MAX_VOLUME_FRACTION};
 pub use engine::{Counters, Disk, Engine, Engine3d, EventKind, HeapBytes};
 pub use error::{Error, Result};
 pub use fields::{FieldTable, Fields};

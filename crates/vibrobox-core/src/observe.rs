@@ -282,6 +282,8 @@ impl Measurement {
                         b.lid_collisions += 1.0;
                         b.lid_momentum += rec.impulse;
                     }
+                    // Side walls take horizontal momentum only and, at rest, do no work.
+                    WallId::Left | WallId::Right | WallId::Front | WallId::Back => {}
                 }
                 // Work of the wall on the disk: impulse × wall velocity (SPEC §3, energy
                 // balance); a wall at rest adds an exact zero.

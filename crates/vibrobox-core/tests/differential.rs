@@ -73,7 +73,7 @@ fn tree_calendar_matches_reference_heap() {
     for (name, cfg) in systems() {
         let mut tree = Engine::new(cfg.clone()).unwrap();
         let mut heap = Engine::<ReferenceHeap>::with_calendar(cfg).unwrap();
-        let mut kinds = [0u64; 9];
+        let mut kinds = [0u64; 10];
         for k in 0..EVENTS {
             let a = tree.step().unwrap_or_else(|e| panic!("{name}: tree engine failed at event {k}: {e}"));
             let b = heap.step().unwrap_or_else(|e| panic!("{name}: heap engine failed at event {k}: {e}"));
@@ -104,6 +104,7 @@ fn kind_index(k: EventKind) -> usize {
         EventKind::Sample => 6,
         EventKind::Snapshot => 7,
         EventKind::Nothing => 8,
+        EventKind::WallCollision { .. } => 9, // side walls: none in these boxes
     }
 }
 

@@ -51,7 +51,7 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::Config as PtConfig;
-use vibrobox_core::{BoundaryZ, Engine, EngineConfig, Error, Neighbours, Restitution};
+use vibrobox_core::{BoundarySide, BoundaryZ, Engine, EngineConfig, Error, Neighbours, Restitution};
 
 /// Events per case in the invariant properties (each followed by `check()`).
 const EVENTS: u64 = 3000;
@@ -161,6 +161,9 @@ fn config_in(geometry: impl Strategy<Value = Geometry>) -> impl Strategy<Value =
                 let (warmup, measure, samples, phase_bins) = run;
                 let (profile_bins, blocks, snaps) = out;
                 let end = warmup + measure;
+                // One box in four is closed by side walls in x (with the pair law and the lid's
+                // roughness), drawn from the seed's bits so the strategy keeps its shape.
+                let side_walls = seed % 4 == 0;
                 EngineConfig {
                     seed,
                     dimensions: 2,
@@ -170,6 +173,10 @@ fn config_in(geometry: impl Strategy<Value = Geometry>) -> impl Strategy<Value =
                     mass: 3e-5,
                     width: g.width,
                     gravity,
+                    boundary_x: if side_walls { BoundarySide::Walls } else { BoundarySide::Periodic },
+                    boundary_y: BoundarySide::Periodic,
+                    side_law: side_walls.then_some(pair),
+                    side_tangential_restitution: if side_walls { rt_lid } else { -1.0 },
                     boundary: match g.kind {
                         Kind::StaticFloor | Kind::Piston => BoundaryZ::PistonLid,
                         Kind::Walls => BoundaryZ::Walls,
@@ -364,6 +371,10 @@ fn elastic_config() -> impl Strategy<Value = EngineConfig> {
             c.pair_law = elastic;
             c.piston_law = elastic;
             c.lid_law = elastic;
+            if c.side_law.is_some() {
+                c.side_law = Some(elastic);
+                c.side_tangential_restitution = d;
+            }
             c.pair_tangential_restitution = a;
             c.piston_tangential_restitution = b;
             c.lid_tangential_restitution = d;

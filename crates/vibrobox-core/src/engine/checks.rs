@@ -47,6 +47,19 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                 }
             }
         }
+        // Side walls: every centre at least a radius inside.
+        for &(k, extent) in &self.side_axes {
+            for (i, d) in self.disks.iter().enumerate() {
+                let x = d.at(t, self.gravity).0.axis(k);
+                if x < self.radius - tol || x > extent - self.radius + tol {
+                    return fail(format!(
+                        "disk {i} outside the side walls along axis {k}: {x} not in [{}, {}]",
+                        self.radius,
+                        extent - self.radius
+                    ));
+                }
+            }
+        }
         // Overlaps, on a fresh grid independent of the engine's own.
         let (z_min, span) = match (self.period_z, self.cfg.boundary) {
             (Some(h), _) => (0.0, h),
@@ -54,7 +67,10 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         };
         let three_d = V::DIM == 3;
         let depth = three_d.then_some(self.depth);
-        let mut g = CellGrid::new(self.width, depth, z_min, span, self.sigma, self.period_z.is_some(), self.n);
+        let closed_y = self.side_axes.iter().any(|&(k, _)| k == 1);
+        let closed_x = self.side_axes.iter().any(|&(k, _)| k == 0);
+        let mut g = CellGrid::new(self.width, depth, z_min, span, self.sigma, self.period_z.is_some(), self.n)
+            .with_closed_sides(closed_x, closed_y);
         let at = |i: usize| -> V { from_axes([f.x[i], if three_d { f.y[i] } else { 0.0 }, f.z[i]]) };
         for i in 0..self.n {
             g.insert(i, cell_at(&g, at(i)));

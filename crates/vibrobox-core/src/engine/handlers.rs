@@ -100,6 +100,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                         c.lid_collisions += 1;
                         self.lid_momentum += rec.impulse;
                     }
+                    WallId::Left | WallId::Right | WallId::Front | WallId::Back => c.side_collisions += 1,
                 }
                 EventKind::WallCollision { i, wall }
             }

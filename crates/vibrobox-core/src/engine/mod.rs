@@ -51,7 +51,7 @@ pub use wall::{Motion, Wall, WallId};
 use crate::calendar::{Calendar, TournamentTree};
 use crate::cells::CellGrid;
 use crate::collision::Roughness;
-use crate::config::{BoundaryZ, EngineConfig, Neighbours};
+use crate::config::{BoundarySide, BoundaryZ, EngineConfig, Neighbours};
 use crate::error::{Error, Result};
 use crate::fields::Fields;
 use crate::init::{initial_state, remove_drift, Region3};
@@ -144,6 +144,8 @@ pub struct Counters {
     pub piston_collisions: u64,
     /// Disk–lid (top wall) collisions.
     pub lid_collisions: u64,
+    /// Disk–side wall collisions (boxes with side walls).
+    pub side_collisions: u64,
     /// Collisions made elastic by the TC model.
     pub tc_elastic_collisions: u64,
     /// Cell crossings.
@@ -159,7 +161,7 @@ pub struct Counters {
 impl Counters {
     /// All collisions, of every kind.
     pub fn collisions(&self) -> u64 {
-        self.pair_collisions + self.piston_collisions + self.lid_collisions
+        self.pair_collisions + self.piston_collisions + self.lid_collisions + self.side_collisions
     }
 }
 
@@ -198,7 +200,10 @@ pub struct Engine<C: Calendar = TournamentTree, V: Vector = Vec2> {
     pub(crate) pair_law: Restitution,
     pub(crate) pair_rough: Roughness,
     /// The walls, indexed by [`WallId`] (`None` where the box has no such wall).
-    pub(crate) walls: [Option<Wall<V>>; 2],
+    pub(crate) walls: [Option<Wall<V>>; 6],
+    /// The horizontal axes closed by side walls, with their extent: (axis, L) for x (0, L_x)
+    /// and, in 3D, y (1, L_y).
+    pub(crate) side_axes: Vec<(usize, f64)>,
     pub(crate) contact_time: f64,
     pub(crate) disks: Vec<Disk<V>>,
     pub(crate) stamp: Vec<u64>,
@@ -271,7 +276,25 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             },
             BoundaryZ::Periodic => Region3 { width, depth, z_lo: 0.0, z_hi: cfg.height, periodic_z: true, settle_down: false },
         };
-        let (positions, mut velocities) = initial_state::<V>(e.n, cfg.diameter, region, cfg.initial_speed, &mut rng)?;
+        // Side walls: the centres are placed in a periodic box one diameter narrower along each
+        // closed axis, then moved by a radius, so they keep their distances and stay a radius
+        // from the walls.
+        let mut region = region;
+        let closed = [cfg.boundary_x == BoundarySide::Walls, V::DIM == 3 && cfg.boundary_y == BoundarySide::Walls];
+        if closed[0] {
+            region.width -= cfg.diameter;
+        }
+        if closed[1] {
+            region.depth -= cfg.diameter;
+        }
+        let (mut positions, mut velocities) = initial_state::<V>(e.n, cfg.diameter, region, cfg.initial_speed, &mut rng)?;
+        for p in positions.iter_mut() {
+            for (k, &c) in closed.iter().enumerate() {
+                if c {
+                    *p.axis_mut(k) += radius;
+                }
+            }
+        }
         if cfg.boundary == BoundaryZ::Periodic && cfg.gravity == 0.0 {
             remove_drift(&mut velocities, cfg.initial_speed);
         }
@@ -321,13 +344,32 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             law: cfg.lid_law,
             rough: rough(cfg.lid_tangential_restitution),
         };
-        let walls = if periodic { [None, None] } else { [Some(piston_wall), Some(lid_wall)] };
+        let mut walls = [None; 6];
+        if !periodic {
+            (walls[WallId::Piston as usize], walls[WallId::Lid as usize]) = (Some(piston_wall), Some(lid_wall));
+        }
+        let mut side_axes = Vec::new();
+        let side_law = cfg.side_law.unwrap_or(cfg.pair_law);
+        for (k, side, extent) in [(0, cfg.boundary_x, cfg.width), (1, cfg.boundary_y, cfg.depth)] {
+            if side == BoundarySide::Walls && k < V::DIM - 1 {
+                side_axes.push((k, extent));
+                let (lo, hi) = WallId::sides(k);
+                for (id, sign) in [(lo, 1.0), (hi, -1.0)] {
+                    let mut normal = V::ZERO;
+                    *normal.axis_mut(k) = sign;
+                    let rough = rough(cfg.side_tangential_restitution);
+                    walls[id as usize] = Some(Wall { id, normal, motion: Motion::Fixed, law: side_law, rough });
+                }
+            }
+        }
+        let (closed_x, closed_y) = (cfg.boundary_x == BoundarySide::Walls, cfg.boundary_y == BoundarySide::Walls);
         let all_pairs = cfg.neighbours == Neighbours::AllPairs;
         // The twin is a grid of one cell: every disk is every disk's candidate, and the only
         // "cell crossings" are through the periodic faces, where the disk is predicted again.
         let cell = if all_pairs { cfg.width.max(span) * 2.0 } else { cfg.diameter };
         let depth = three_d.then_some(cfg.depth);
-        let grid = CellGrid::with_sides(cfg.width, depth, z_min, span, [cell, cell, cell * cell_stretch_z(&cfg, span)], periodic, n);
+        let grid = CellGrid::with_sides(cfg.width, depth, z_min, span, [cell, cell, cell * cell_stretch_z(&cfg, span)], periodic, n)
+            .with_closed_sides(closed_x, closed_y);
         let cross_section = if three_d { cfg.width * cfg.depth } else { cfg.width };
         let end = cfg.warmup_seconds + cfg.measure_seconds;
         let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
@@ -353,20 +395,22 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             mass: cfg.mass,
             gravity: cfg.gravity,
             width: cfg.width,
-            half_width: 0.5 * cfg.width,
+            // A closed axis has no periodic images: its minimum image is the separation itself.
+            half_width: if closed_x { f64::INFINITY } else { 0.5 * cfg.width },
             depth: if three_d { cfg.depth } else { 0.0 },
-            half_depth: if three_d { 0.5 * cfg.depth } else { 0.0 },
+            half_depth: if !three_d || closed_y { f64::INFINITY } else { 0.5 * cfg.depth },
             cross_section,
-            narrow_x: grid.nx < 4,
-            narrow_y: three_d && grid.ny < 4,
+            narrow_x: !closed_x && grid.nx < 4,
+            narrow_y: three_d && !closed_y && grid.ny < 4,
             narrow_z: periodic && grid.nz < 4,
-            skip_partner: !all_pairs && grid.nx >= 4 && (!three_d || grid.ny >= 4) && (!periodic || grid.nz >= 4),
+            skip_partner: !all_pairs && (closed_x || grid.nx >= 4) && (!three_d || closed_y || grid.ny >= 4) && (!periodic || grid.nz >= 4),
             period_z,
             lid_contact: (!periodic).then_some(cfg.height - radius),
             bottom,
             pair_law: cfg.pair_law,
             pair_rough: rough(cfg.pair_tangential_restitution),
             walls,
+            side_axes,
             contact_time: cfg.contact_time,
             disks: vec![Disk::default(); n],
             stamp: vec![0; n],
@@ -530,6 +574,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             match s.wall {
                 WallEvent::Lid => EventKind::WallCollision { i, wall: WallId::Lid },
                 WallEvent::Piston => EventKind::WallCollision { i, wall: WallId::Piston },
+                WallEvent::Side(wall) => EventKind::WallCollision { i, wall },
                 WallEvent::PistonSearch | WallEvent::None => EventKind::PistonSearch { i },
             }
         } else {

@@ -112,6 +112,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             "pair_collisions" => c.pair_collisions,
             "piston_collisions" => c.piston_collisions,
             "lid_collisions" => c.lid_collisions,
+            "side_wall_collisions" => c.side_collisions,
             "wall_collisions" if self.cfg.boundary == BoundaryZ::Walls => c.piston_collisions + c.lid_collisions,
             "wall_collisions" => 0,
             "tc_elastic_collisions" => c.tc_elastic_collisions,

@@ -1,7 +1,7 @@
 //! Prediction: what each disk meets next — its best pair partner among the neighbouring
 //! cells, its next wall event, its next cell crossing — and the calendar entries that follow.
 
-use super::{Bottom, Disk, Engine, WallEvent, NO_PARTNER, PISTON_SEGMENTS_PER_SEARCH};
+use super::{Bottom, Disk, Engine, WallEvent, WallId, NO_PARTNER, PISTON_SEGMENTS_PER_SEARCH};
 use crate::calendar::Calendar;
 use crate::init::from_axes;
 use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, toi_disk_piston, PistonContact};
@@ -94,7 +94,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             },
             Bottom::Open => None,
         };
-        let (t, wall) = match (lid, bottom) {
+        let (mut t, mut wall) = match (lid, bottom) {
             (Some(a), Some(b)) => {
                 if a.0 <= b.0 {
                     a
@@ -105,9 +105,40 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             (Some(a), None) | (None, Some(a)) => a,
             (None, None) => (f64::INFINITY, WallEvent::None),
         };
+        if let Some((ts, side)) = self.side_contact(&d) {
+            if ts < t {
+                (t, wall) = (ts, WallEvent::Side(side));
+            }
+        }
         let s = &mut self.slots[i];
         s.wall_time = t.max(self.now);
         s.wall = wall;
+    }
+
+    /// The next side-wall contact of a disk on its stored trajectory: its centre reaches a
+    /// radius from the wall it moves towards (horizontal motion is uniform, so the time is
+    /// exact). A disk moving away from a wall — one that just bounced off it, at contact and
+    /// separating — does not meet it.
+    fn side_contact(&self, d: &Disk<V>) -> Option<(f64, WallId)> {
+        let mut best: Option<(f64, WallId)> = None;
+        for &(k, extent) in &self.side_axes {
+            let (x, v) = (d.pos.axis(k), d.vel.axis(k));
+            let (lo, hi) = WallId::sides(k);
+            let hit = if v < 0.0 {
+                Some(((self.radius - x) / v, lo))
+            } else if v > 0.0 {
+                Some(((extent - self.radius - x) / v, hi))
+            } else {
+                None
+            };
+            // A centre already past the contact plane by rounding, still approaching: now.
+            if let Some((tau, id)) = hit.map(|(tau, id)| (d.t + tau.max(0.0), id)) {
+                if best.is_none_or(|(t, _)| tau < t) {
+                    best = Some((tau, id));
+                }
+            }
+        }
+        best
     }
 
     /// Next cell crossing of disk i.

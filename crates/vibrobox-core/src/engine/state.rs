@@ -48,6 +48,7 @@ pub enum WallEvent {
     Lid,
     Piston,
     PistonSearch,
+    Side(super::WallId),
 }
 
 /// A disk's predicted events: its best pair candidate, its next wall event and its next cell

@@ -1,7 +1,8 @@
 //! Walls: flat, infinitely massive boundaries of the box, all instances of one type.
 //!
-//! The piston (or the fixed floor that replaces it at amplitude 0) and the lid differ only in
-//! their data: which way their normal points into the box, how they move, and which collision
+//! The piston (or the fixed floor that replaces it at amplitude 0), the lid and the side walls
+//! (x = 0 and x = L_x, and y = 0 and y = L_y in 3D, when the box has them) differ only in their
+//! data: which way their normal points into the box, how they move, and which collision
 //! law they use. One handler collides a disk with any of them (`collide_wall` in the wall's
 //! frame) and emits one [`ImpactRecord`](crate::observe::ImpactRecord); predicting when a disk
 //! reaches a wall is the business of the `toi` predictors, chosen by the wall's motion.
@@ -20,6 +21,30 @@ pub enum WallId {
     Piston,
     /// The top wall (normal −z), at rest.
     Lid,
+    /// The side wall at x = 0 (normal +x).
+    Left,
+    /// The side wall at x = L_x (normal −x).
+    Right,
+    /// The side wall at y = 0 (normal +y; 3D).
+    Front,
+    /// The side wall at y = L_y (normal −y; 3D).
+    Back,
+}
+
+impl WallId {
+    /// The side walls at the low and high end of horizontal axis `k` (0 = x, 1 = y).
+    pub fn sides(k: usize) -> (WallId, WallId) {
+        if k == 0 {
+            (WallId::Left, WallId::Right)
+        } else {
+            (WallId::Front, WallId::Back)
+        }
+    }
+
+    /// Whether this is one of the side walls.
+    pub fn is_side(self) -> bool {
+        !matches!(self, WallId::Piston | WallId::Lid)
+    }
 }
 
 /// How a wall moves along its normal.
