@@ -133,7 +133,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             };
             // A centre already past the contact plane by rounding, still approaching: now.
             if let Some((tau, id)) = hit.map(|(tau, id)| (d.t + tau.max(0.0), id)) {
-                if best.is_none_or(|(t, _)| tau < t) {
+                if best.map_or(true, |(t, _)| tau < t) {
                     best = Some((tau, id));
                 }
             }
