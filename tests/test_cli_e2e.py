@@ -31,7 +31,7 @@ EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
 def test_there_are_examples() -> None:
     assert {p.name for p in EXAMPLES} >= {"paper_bed.toml", "fig3_rv.toml", "fig3_r07.toml",
                                           "elastic_periodic.toml", "bed_3d.toml",
-                                          "sine_bed.toml"}
+                                          "sine_bed.toml", "walled_bed.toml"}
 
 
 @pytest.mark.parametrize("example", EXAMPLES, ids=[p.stem for p in EXAMPLES])

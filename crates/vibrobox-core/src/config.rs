@@ -172,6 +172,10 @@ pub const MAX_AREA_FRACTION: f64 = 0.8;
 /// cubic lattice's π/6 ≈ 0.524 and far below random close packing (about 0.64), so the initial
 /// placement always finds room.
 pub const MAX_VOLUME_FRACTION: f64 = 0.5;
+/// The largest |g| [m/s²]: 10⁴ times Earth's, beyond any shaker or centrifuge. A far larger g
+/// (the value is a user's) pins a bed to a wall in bounces of ever shorter period, which the TC
+/// model keeps finite but which no run could get through.
+pub const MAX_GRAVITY: f64 = 1e5;
 
 /// The most disks a config may ask for.
 pub const MAX_PARTICLES: usize = 200_000_000;
@@ -213,7 +217,7 @@ pub const LIMITS: &[Limit] = &[
     limit("diameter", 0.0, false, INF, false, "m"),
     limit("mass", 0.0, false, INF, false, "kg"),
     limit("width", 0.0, false, INF, false, "m"),
-    limit("gravity", -INF, false, INF, false, "m/s^2"),
+    limit("gravity", -MAX_GRAVITY, true, MAX_GRAVITY, true, "m/s^2"),
     limit("height", 0.0, false, INF, false, "m"),
     limit("amplitude", 0.0, true, INF, false, "m"),
     limit("frequency", 0.0, true, INF, false, "Hz"),
@@ -517,8 +521,8 @@ impl EngineConfig {
             }
             d => return Err(Error::config("dimensions", d, "must be 2 or 3")),
         }
-        if !self.gravity.is_finite() {
-            return Err(Error::config("gravity", self.gravity, "must be a finite number"));
+        if !(self.gravity.abs() <= MAX_GRAVITY) {
+            return Err(Error::config("gravity", self.gravity, &format!("must be a number between -{MAX_GRAVITY:e} and {MAX_GRAVITY:e} m/s^2")));
         }
         positive("height", self.height, "m")?;
         if self.width < 3.0 * self.diameter {

@@ -51,6 +51,10 @@ ENGINE_KEYS: dict[str, str] = {
     "depth": "system.depth",
     "waveform": "piston.waveform",
     "volume_fraction": "system.particles",
+    "boundary_x": "boundary.x",
+    "boundary_y": "boundary.y",
+    "side_law": "collisions.walls",
+    "side_tangential_restitution": "collisions.walls.tangential_restitution",
     # The observers of issue 10.
     "velocity_histograms": "output.velocity_histograms",
     "velocity_bands": "output.velocity_bands",
@@ -75,7 +79,7 @@ def user_key(engine_key: str) -> str:
 
 
 #: The engine fields that are tables (restitution laws), whose keys are ``field.name``.
-_LAWS = ("pair_law", "piston_law", "lid_law", "law")
+_LAWS = ("pair_law", "piston_law", "lid_law", "side_law", "law")
 
 
 def engine_config_error(exc: Any) -> ConfigError:

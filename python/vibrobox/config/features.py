@@ -1,7 +1,7 @@
 """What the compiled engine (``vibrobox._core``) can run, asked of the engine itself.
 
 Engine v2 (issue 8) adds fields to the engine config one feature at a time: ``dimensions`` and
-``depth`` (3D), ``waveform`` (the sine piston). An engine without a feature refuses a config
+``depth`` (3D), ``waveform`` (the sine piston), ``boundary_x`` and ``side_law`` (side walls). An engine without a feature refuses a config
 that uses it: one that predates the field rejects it as unknown, one that knows the field but
 not yet the physics (``dimensions`` before the 3D engine) refuses the value, naming the field.
 :func:`engine_features` asks it, once, by validating a small config that uses each feature
@@ -28,6 +28,8 @@ __all__ = ["FEATURES", "engine_features", "features_used", "require_features"]
 FEATURES: dict[str, tuple[str, str, dict[str, Any]]] = {
     "3d": ("system.dimensions", "3", {"dimensions": 3, "depth": 0.02}),
     "sine": ("piston.waveform", '"sine"', {"waveform": "sine"}),
+    "walls": ("boundary.x", '"walls"', {"boundary_x": "walls",
+                                         "side_law": {"law": "constant", "restitution": 0.9}}),
 }
 
 # A small valid 2D engine config (the paper's bed, 20 disks, a short run) to add features to.

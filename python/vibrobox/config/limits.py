@@ -30,6 +30,7 @@ __all__ = [
     "MAX_VOLUME_FRACTION",
     "VOLUME_FRACTION_FROM_ENGINE",
     "BoundaryKind",
+    "SideKind",
     "LawName",
     "Waveform",
     "engine_bound",
@@ -79,6 +80,7 @@ def engine_bound(field: str, *, lower: bool = True, upper: bool = True,
 
 
 BoundaryKind = Literal["piston-lid", "walls", "periodic"]
+SideKind = Literal["periodic", "walls"]
 LawName = Literal["mcnamara-falcon", "constant"]
 Waveform = Literal["two-parabola", "sine"]
 

@@ -99,6 +99,8 @@ class Resolved:
     dimensions: int = 2
     depth: float | None = None
     waveform: str = "two-parabola"
+    side_law: dict[str, Any] | None = None
+    side_tangential: float = -1.0
     piston_speed: float = 0.0
     piston_acceleration: float = 0.0
 
@@ -157,6 +159,7 @@ def resolve(cfg: Config) -> Resolved:
     pair_law, pair_t = _law(c, None)
     piston_law, piston_t = _law(c, c.piston)
     lid_law, lid_t = _law(c, c.lid)
+    side_law, side_t = _side_walls(cfg)
     return Resolved(
         particles=disks.particles, layers=disks.layers,
         rest_height=disks.layers * cfg.system.diameter, height=height.height,
@@ -166,8 +169,21 @@ def resolve(cfg: Config) -> Resolved:
         snapshot_times=snapshots, pair_law=pair_law, piston_law=piston_law,
         lid_law=lid_law, pair_tangential=pair_t, piston_tangential=piston_t,
         lid_tangential=lid_t, dimensions=cfg.system.dimensions, depth=depth,
-        waveform=cfg.piston.waveform, **_piston_peaks(cfg, piston),
+        waveform=cfg.piston.waveform, side_law=side_law, side_tangential=side_t,
+        **_piston_peaks(cfg, piston),
     )
+
+
+def _side_walls(cfg: Config) -> tuple[dict[str, Any] | None, float]:
+    """The side walls' law and tangential restitution ([collisions.walls] over [collisions]),
+    or (None, -1) for a box periodic across; boundary.y = "walls" needs a 3D box."""
+    b = cfg.boundary
+    if b.y != "periodic" and cfg.system.dimensions == 2:
+        raise problem("boundary.y", b.y, 'a 2D box has no y axis; give it only with '
+                                         'system.dimensions = 3 (or use boundary.x)')
+    if b.x == "periodic" and b.y == "periodic":
+        return None, -1.0
+    return _law(cfg.collisions, cfg.collisions.walls)
 
 
 def _exclusive(table: BaseModel, section: str, first: str, second: str) -> None:

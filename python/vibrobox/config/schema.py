@@ -26,6 +26,7 @@ from vibrobox.config.limits import (
     DEFAULT_WARMUP_PERIODS,
     ENGINE_LIMITS,
     BoundaryKind,
+    SideKind,
     LawName,
     Waveform,
     engine_bound,
@@ -70,7 +71,8 @@ class SystemConfig(_Table):
     diameter: float = _num(0.002, "disk diameter d [m]", **engine_bound("diameter"))
     mass: float = _num(3e-5, "disk mass m [kg]", **engine_bound("mass"))
     width: float = _num(0.20, "box width L, periodic in x [m]", **engine_bound("width"))
-    gravity: float = Field(9.8, description="gravitational acceleration along -z [m/s^2]")
+    gravity: float = _num(9.8, "gravitational acceleration along -z [m/s^2]",
+                          **engine_bound("gravity"))
     # The allowed dimensions are the engine's (`_core.limits()["dimensions"]`), defined once.
     dimensions: int = _num(2, "2 (disks in the x-z plane) or 3 (spheres)",
                            **engine_bound("dimensions", integer=True))
@@ -81,9 +83,13 @@ class SystemConfig(_Table):
 
 
 class BoundaryConfig(_Table):
-    """``[boundary]``: what closes the box in z."""
+    """``[boundary]``: what closes the box in z, and along x (and y in 3D)."""
 
     z: BoundaryKind = Field("piston-lid", description="piston-lid, walls or periodic")
+    x: SideKind = Field("periodic", description="periodic, or walls: side walls at x = 0 and "
+                                                "x = L_x with the law of [collisions.walls]")
+    y: SideKind = Field("periodic", description="3D only: periodic, or walls at y = 0 and "
+                                                "y = L_y")
     lid_gap: float | None = Field(None, description="h - h0 [m] (default 0.015)")
     height: float | None = _num(None, "lid height h, or box height [m]",
                                 **engine_bound("height"))
@@ -98,7 +104,8 @@ class PistonConfig(_Table):
 
 
 class LawOverride(_Table):
-    """``[collisions.piston]`` / ``[collisions.lid]``: any key given replaces the pair value."""
+    """``[collisions.piston]`` / ``[collisions.lid]`` / ``[collisions.walls]`` (the side walls):
+    any key given replaces the pair value."""
 
     law: LawName | None = Field(None, description="restitution law")
     r0: float | None = _num(None, "r(v0) of the McNamara-Falcon law", **engine_bound("r0"))
@@ -124,6 +131,7 @@ class CollisionsConfig(_Table):
                                **engine_bound("contact_time"))
     piston: LawOverride = Field(default_factory=LawOverride)
     lid: LawOverride = Field(default_factory=LawOverride)
+    walls: LawOverride = Field(default_factory=LawOverride)
 
 
 class InitialConfig(_Table):
@@ -304,6 +312,11 @@ class Config(_Table):
             # was before 3D existed.
             system = {"dimensions": 3, **system, "depth": r.depth}
         boundary: dict[str, Any] = {"z": b.z}
+        # Side walls are written only when there are some, so a periodic box's resolved config
+        # (and a sweep point's id) stays what it was before they existed.
+        for axis in ("x", "y"):
+            if getattr(b, axis) != "periodic":
+                boundary[axis] = getattr(b, axis)
         if b.height is not None:
             boundary["height"] = b.height
         else:
@@ -312,7 +325,7 @@ class Config(_Table):
             "law": c.law, "r0": c.r0, "v0": c.v0, "restitution": c.restitution,
             "tangential_restitution": c.tangential_restitution, "contact_time": c.contact_time,
         }
-        for name in ("piston", "lid"):
+        for name in ("piston", "lid", "walls"):
             given = getattr(c, name).model_dump(exclude_none=True)
             if given:
                 collisions[name] = given
@@ -386,6 +399,11 @@ class Config(_Table):
             extra.update(dimensions=3, depth=r.depth)
         if self.piston.waveform != "two-parabola":
             extra["waveform"] = self.piston.waveform
+        if r.side_law is not None:
+            for axis in ("x", "y"):
+                if getattr(self.boundary, axis) == "walls":
+                    extra[f"boundary_{axis}"] = "walls"
+            extra.update(side_law=dict(r.side_law), side_tangential_restitution=r.side_tangential)
         o = self.output
         if o.velocity_histograms:
             extra.update(velocity_histograms=True, velocity_bands=o.velocity_bands,
@@ -436,6 +454,7 @@ _MODELS: dict[tuple[str, ...], type[BaseModel]] = {
     ("collisions",): CollisionsConfig,
     ("collisions", "piston"): LawOverride,
     ("collisions", "lid"): LawOverride,
+    ("collisions", "walls"): LawOverride,
     ("initial",): InitialConfig,
     ("run",): RunConfig,
     ("output",): OutputConfig,
