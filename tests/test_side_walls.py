@@ -83,5 +83,6 @@ def test_a_3d_box_closed_on_four_sides_runs() -> None:
     r = 0.5 * cfg.system.diameter
     snap = result.snapshots[-1]
     for axis, extent in (("x", cfg.system.width), ("y", cfg.resolved.depth)):
-        assert np.all(snap[axis] >= r * (1 - 1e-9)) and np.all(snap[axis] <= extent - r * (1 - 1e-9))
+        assert np.all(snap[axis] >= r * (1 - 1e-9))
+        assert np.all(snap[axis] <= extent - r * (1 - 1e-9))
     assert result.summary["side_wall_collisions"] > 100

@@ -1,9 +1,10 @@
 """What the compiled engine (``vibrobox._core``) can run, asked of the engine itself.
 
 Engine v2 (issue 8) adds fields to the engine config one feature at a time: ``dimensions`` and
-``depth`` (3D), ``waveform`` (the sine piston), ``boundary_x`` and ``side_law`` (side walls). An engine without a feature refuses a config
-that uses it: one that predates the field rejects it as unknown, one that knows the field but
-not yet the physics (``dimensions`` before the 3D engine) refuses the value, naming the field.
+``depth`` (3D), ``waveform`` (the sine piston), ``boundary_x`` and ``side_law`` (side walls).
+An engine without a feature refuses a config that uses it: one that predates the field rejects
+it as unknown, one that knows the field but not yet the physics (``dimensions`` before the 3D
+engine) refuses the value, naming the field.
 :func:`engine_features` asks it, once, by validating a small config that uses each feature
 (``_core.memory_estimate``, which validates and runs nothing), so neither ``_core.limits()``
 listing a field nor the stub is taken as the feature being there. A config may use a feature the

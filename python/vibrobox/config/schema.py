@@ -26,8 +26,8 @@ from vibrobox.config.limits import (
     DEFAULT_WARMUP_PERIODS,
     ENGINE_LIMITS,
     BoundaryKind,
-    SideKind,
     LawName,
+    SideKind,
     Waveform,
     engine_bound,
 )
