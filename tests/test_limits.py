@@ -180,8 +180,8 @@ def test_the_schema_takes_its_bounds_from_the_engine() -> None:
     # output.fields is a list (resolve checks its entries against the engine's fields bound,
     # and the cells against field_sums: test_the_fields_bounds_are_the_same_on_both_sides).
     user_to_engine = {v: k for k, v in ENGINE_KEYS.items() if k in _core.limits()
-                      and k not in ("samples", "area_fraction", "phase_bins", "fields",
-                                    "field_sums")}
+                      and k not in ("samples", "area_fraction", "volume_fraction", "phase_bins",
+                                    "fields", "field_sums")}
     checked = 0
     for path, model in TABLES.items():
         for name in model.model_fields:

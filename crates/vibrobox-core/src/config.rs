@@ -522,7 +522,11 @@ impl EngineConfig {
             d => return Err(Error::config("dimensions", d, "must be 2 or 3")),
         }
         if !(self.gravity.abs() <= MAX_GRAVITY) {
-            return Err(Error::config("gravity", self.gravity, &format!("must be a number between -{MAX_GRAVITY:e} and {MAX_GRAVITY:e} m/s^2")));
+            return Err(Error::config(
+                "gravity",
+                self.gravity,
+                &format!("must be a number between -{MAX_GRAVITY:e} and {MAX_GRAVITY:e} m/s^2"),
+            ));
         }
         positive("height", self.height, "m")?;
         if self.width < 3.0 * self.diameter {

@@ -212,14 +212,21 @@ pub fn initial_state<V: Vector>(
     }
 }
 
-/// Removes the mean velocity and rescales so the mean kinetic energy stays ½ m speed²: a box
-/// periodic in every direction then has no drift to mistake for temperature.
-pub fn remove_drift<V: Vector>(v: &mut [V], speed: f64) {
-    if v.len() < 2 {
+/// Removes the mean velocity along the axes marked in `axes` (x, then y in 3D, then z) and
+/// rescales so the mean kinetic energy stays ½ m speed²: along a periodic axis, where momentum
+/// is conserved, a box then has no drift to mistake for temperature, and a bed does not drift
+/// sideways for ever.
+pub fn remove_drift<V: Vector>(v: &mut [V], axes: &[bool], speed: f64) {
+    if v.len() < 2 || !axes.iter().any(|&a| a) {
         return;
     }
     let n = v.len() as f64;
-    let mean = v.iter().fold(V::ZERO, |s, &x| s + x).scale(1.0 / n);
+    let mut mean = v.iter().fold(V::ZERO, |s, &x| s + x).scale(1.0 / n);
+    for (k, &keep) in axes.iter().enumerate().take(V::DIM) {
+        if !keep {
+            *mean.axis_mut(k) = 0.0;
+        }
+    }
     for x in v.iter_mut() {
         *x -= mean;
     }

@@ -146,3 +146,33 @@ fn elastic_rough_disks_conserve_energy_with_rotation() {
     assert!(worst < 1e-9, "relative energy drift {worst:e}");
     assert!(total(&e).1 > 0.01 * e0, "no energy went into rotation");
 }
+
+/// The zero-momentum start: the initial velocities have no mean along any axis where momentum
+/// is conserved (x and y unless closed by side walls; z in a periodic box without gravity), to
+/// rounding (10⁻¹² of N × the initial speed), and keep the mean kinetic energy ½ m v0²; a bed
+/// thus does not drift sideways for ever, and its temperature holds no drift.
+#[test]
+fn the_initial_state_has_no_drift_along_periodic_axes() {
+    use vibrobox_core::{BoundarySide, Engine3d, Restitution};
+    let bed = EngineConfig::paper_bed(2.0);
+    let e = Engine::new(bed.clone()).unwrap();
+    let n = bed.particles as f64;
+    let px: f64 = e.disks().iter().map(|d| d.vel.x).sum();
+    let pz: f64 = e.disks().iter().map(|d| d.vel.z).sum();
+    assert!(px.abs() < 1e-12 * n * bed.initial_speed, "Σ vx = {px}");
+    assert!(pz.abs() > 1e-6, "z is not periodic in a bed: its mean is left alone ({pz})");
+    let ke: f64 = e.disks().iter().map(|d| d.vel.norm2()).sum::<f64>() / n;
+    assert!((ke - bed.initial_speed.powi(2)).abs() < 1e-12, "mean v² = {ke}");
+    let bed3 = EngineConfig::paper_bed_3d(2.0, 0.02);
+    let e = Engine3d::new_3d(bed3.clone()).unwrap();
+    for k in 0..2 {
+        let p: f64 = e.disks().iter().map(|d| [d.vel.x, d.vel.y][k]).sum();
+        assert!(p.abs() < 1e-12 * bed3.particles as f64, "3D axis {k}: {p}");
+    }
+    let mut walled = bed;
+    walled.boundary_x = BoundarySide::Walls;
+    walled.side_law = Some(Restitution::PAPER);
+    let e = Engine::new(walled).unwrap();
+    let px: f64 = e.disks().iter().map(|d| d.vel.x).sum();
+    assert!(px.abs() > 1e-6, "between side walls x momentum is not conserved, nothing removed ({px})");
+}

@@ -1,6 +1,7 @@
 //! No 2D regression (issue 8): the engine reproduces, bit for bit, the physical events of the
 //! traces of the 2D engine as it was at commit 635e879, before the engine was generalised over
-//! the dimension.
+//! the dimension (re-recorded once since, for the deliberate zero-momentum start:
+//! tests/data/traces/README.md).
 //!
 //! What it guards: for every file in examples/ and every system of tests/differential.rs
 //! (run lengths shortened to 10⁴–2.6 × 10⁴ events each), the same physical events —

@@ -295,9 +295,11 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                 }
             }
         }
-        if cfg.boundary == BoundaryZ::Periodic && cfg.gravity == 0.0 {
-            remove_drift(&mut velocities, cfg.initial_speed);
-        }
+        // Zero total momentum along every axis where it is conserved: x and y unless closed by
+        // side walls, z only in a periodic box without gravity.
+        let mut conserved = [!closed[0], !closed[1], false];
+        conserved[V::DIM - 1] = cfg.boundary == BoundaryZ::Periodic && cfg.gravity == 0.0;
+        remove_drift(&mut velocities, &conserved[..V::DIM], cfg.initial_speed);
         e.disks = positions.iter().zip(&velocities).map(|(&pos, &vel)| Disk { pos, vel, t: 0.0, omega: V::Spin::default() }).collect();
         for (i, d) in e.disks.iter().enumerate() {
             e.grid.insert(i, cell_at(&e.grid, d.pos));
