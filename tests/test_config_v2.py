@@ -205,7 +205,9 @@ def test_engine_keys_name_the_new_user_keys() -> None:
 @pytest.mark.parametrize("feature", sorted(FEATURES))
 def test_an_engine_without_a_feature_refuses_it_naming_the_key(feature: str) -> None:
     key = FEATURES[feature][0]
-    cfg = Config.from_dict(BED_3D if feature == "3d" else {"piston": {"waveform": "sine"}})
+    uses = {"3d": BED_3D, "sine": {"piston": {"waveform": "sine"}},
+            "walls": {"system": {"width": 0.04}, "boundary": {"x": "walls"}}}
+    cfg = Config.from_dict(uses[feature])
     if feature in engine_features():
         require_features(cfg.engine_config())  # nothing to refuse
         return

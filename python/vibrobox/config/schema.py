@@ -87,7 +87,7 @@ class BoundaryConfig(_Table):
 
     z: BoundaryKind = Field("piston-lid", description="piston-lid, walls or periodic")
     x: SideKind = Field("periodic", description="periodic, or walls: side walls at x = 0 and "
-                                                "x = L_x with the law of [collisions.walls]")
+                                                "x = L_x, with the law of collisions.walls")
     y: SideKind = Field("periodic", description="3D only: periodic, or walls at y = 0 and "
                                                 "y = L_y")
     lid_gap: float | None = Field(None, description="h - h0 [m] (default 0.015)")
