@@ -23,6 +23,7 @@ always with its non-interactive Agg canvas, so plotting works without a display.
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -363,8 +364,16 @@ def fields(source: Result | str | Path, ax: Axes | None = None, *,
                and not c.endswith("_err")]
     if quantity not in allowed:
         raise PlotError(f"field quantity {quantity!r}: allowed: {', '.join(allowed)}")
-    aspect = (top - z_lo) / width
-    fig, (a,) = _axes(ax, 1, width=10.0, height=min(max(8.4 * aspect + 1.2, 2.6), 9.0))
+    # The drawing starts one cell below the lowest row holding 1 % of the densest cell's
+    # particles: the bottom of a piston's stroke is mostly empty, and would take half the
+    # picture of a shallow bed.
+    rows = table["density"].to_numpy().reshape(nz, nx).max(axis=1)
+    filled = np.flatnonzero(rows >= 0.01 * rows.max()) if rows.max() > 0 else np.array([0])
+    dz = (top - z_lo) / nz
+    view_lo = z_lo + max(int(filled[0]) - 1, 0) * dz
+    aspect = (top - view_lo) / width
+    height_in = min(max(8.4 * aspect + 1.2, 2.6), 9.0)
+    fig, (a,) = _axes(ax, 1, width=10.0, height=height_in)
     values = table[quantity].to_numpy().copy()
     if quantity != "density":
         # A velocity or temperature of a near-empty cell is a few grains': left blank.
@@ -397,7 +406,8 @@ def fields(source: Result | str | Path, ax: Axes | None = None, *,
                      edgecolor="black", linewidth=0.4, angles="xy", scale_units="xy",
                      scale=ref / (0.9 * cell), width=0.0025, zorder=3)
         key_speed = float(f"{ref:.1g}")
-        a.quiverkey(q, 0.97, 1.03, key_speed, f"{key_speed:g} m/s", labelpos="W",
+        # Below the colour bar, clear of the title and of the arrows.
+        a.quiverkey(q, 1.03, -0.06, key_speed, f"{key_speed:g} m/s", labelpos="E",
                     coordinates="axes", fontproperties={"size": 8})
     if piston is not None:
         a.axhspan(z_lo, piston, color="0.55", zorder=2, label="piston")
@@ -409,13 +419,19 @@ def fields(source: Result | str | Path, ax: Axes | None = None, *,
         a.axhline(top, color="0.2", lw=2.5, zorder=2, label="lid" if r.has_piston else
                   "top wall")
     a.set_xlim(0.0, width)
-    a.set_ylim(z_lo, top)
+    a.set_ylim(view_lo, top)
     a.set_aspect("equal")
+    from matplotlib.ticker import MaxNLocator
+
+    a.xaxis.set_major_locator(MaxNLocator(5))  # a narrow box's ticks would run together
     a.set_xlabel(label("x"))
     a.set_ylabel(label("z"))
     what = f"{nx} × {nz} cells" + (", averaged over y" if r.dimensions == 3 else "")
-    a.set_title(" — ".join(p for p in (name, f"{names.get(quantity, quantity)}, {title}", what)
-                           if p) + f"\n{why}", fontsize=9, loc="left")
+    head = " — ".join(p for p in (name, f"{names.get(quantity, quantity)}, {title}", what) if p)
+    # Wrapped to the axes' width (equal aspect: a tall box is narrow), about 13 characters of
+    # 9-point text per inch.
+    chars = max(36, int(13 * min(8.4, (height_in - 1.2) / aspect)))
+    a.set_title("\n".join(textwrap.fill(t, chars) for t in (head, why)), fontsize=9, loc="left")
     return fig
 
 
@@ -507,7 +523,8 @@ def save(fig: Figure, stem: str | Path, *, dpi: int = 150) -> list[Path]:
         path = stem.with_name(f"{stem.name}.{fmt}")
 
         def draw(tmp: Path, fmt: str = fmt) -> None:
-            fig.savefig(tmp, dpi=dpi, format=fmt)
+            # Tight: no empty margins around a narrow box, nothing drawn outside cut off.
+            fig.savefig(tmp, dpi=dpi, format=fmt, bbox_inches="tight", pad_inches=0.1)
 
         write_with(path, draw)
         written.append(path)
