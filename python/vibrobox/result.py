@@ -60,6 +60,9 @@ class Result:
             None.
         checkpoint: the checkpoint :meth:`Simulation.run` wrote when it returned (with
             ``checkpoint=PATH``), else None.
+        final_state: every particle's state at the end (a snapshot dict), written as
+            ``final_state.parquet``: what ``initial.from`` starts a new run from. None for a
+            run directory written before it existed.
     """
 
     config: Config
@@ -74,6 +77,7 @@ class Result:
     counters: dict[str, int] = field(default_factory=dict)
     stopped_by: str | None = None
     checkpoint: Path | None = None
+    final_state: dict[str, Any] | None = None
 
     @property
     def partial(self) -> bool:
@@ -268,9 +272,28 @@ def load_run(run_dir: str | Path, *, snapshots: bool = True) -> Result:
         _check_fields(d, fields, fields_phase, cfg)
     counters = {name: int(summary[name]) for name in counter_names()
                 if isinstance(summary.get(name), int)}
+    final_state = None
+    if (d / "final_state.parquet").is_file():  # absent in directories written before it
+        final_state = _read(d / "final_state.parquet", "a vibrobox state file",
+                            lambda p: _final_state(p, cfg))
     return Result(config=cfg, summary=summary, timeseries=timeseries, profiles=profiles,
                   profiles_phase=profiles_phase, snapshots=frames, velocities=velocities,
-                  fields=fields, fields_phase=fields_phase, counters=counters)
+                  fields=fields, fields_phase=fields_phase, counters=counters,
+                  final_state=final_state)
+
+
+def _final_state(path: Path, cfg: Config) -> dict[str, Any]:
+    """final_state.parquet as the snapshot dict it was written from (checked: columns, types,
+    the config's dimension and number of particles)."""
+    from vibrobox.io.state import read_state
+
+    state = read_state(path, sha256=None, dimensions=cfg.resolved.dimensions)
+    if len(state["x"]) != cfg.resolved.particles:
+        raise ValueError(f"{len(state['x'])} particles, the config has "
+                         f"{cfg.resolved.particles}")
+    if cfg.resolved.dimensions == 3:
+        state["omega"] = state["omega"].reshape(-1, 3)
+    return state
 
 
 def _check_velocities(path: Path, table: pd.DataFrame, cfg: Config) -> None:

@@ -118,8 +118,16 @@ class Simulation:
     def __init__(self, config: Config | str | Path | Mapping[str, Any] | None = None) -> None:
         self.config: Config = _as_config(config)
         self._core = _load_core()
+        r = self.config.resolved
         with _engine_errors(self._core):
-            self._engine = self._core.Engine(self.config.engine_json())
+            if r.initial_from is None:
+                self._engine = self._core.Engine(self.config.engine_json())
+            else:
+                from vibrobox.io.state import read_state
+
+                state = read_state(Path(r.initial_from), sha256=r.initial_from_sha256,
+                                   dimensions=r.dimensions)
+                self._engine = self._core.Engine.from_state(self.config.engine_json(), state)
         self._wall_seconds = 0.0
         self._chunk_events = _FIRST_CHUNK_EVENTS
 
@@ -466,6 +474,7 @@ class Simulation:
             velocities = self._engine.velocities()
             fields, fields_phase = self._engine.fields(), self._engine.fields_phase()
             counters = {k: int(v) for k, v in self._engine.counters().items()}
+            final_state = snapshot_dict(self._engine.snapshot())
         wall = self._wall_seconds
         summary.update(derived_fractions(summary))
         summary.update(
@@ -481,7 +490,7 @@ class Simulation:
                       velocities=None if velocities is None else velocity_frame(velocities),
                       fields=None if fields is None else field_frame(fields),
                       fields_phase=None if fields_phase is None else field_frame(fields_phase),
-                      counters=counters)
+                      counters=counters, final_state=final_state)
 
 
 class CheckpointWarning(RuntimeWarning):

@@ -52,11 +52,12 @@ _UNIT = re.compile(r"\[([^\]]+)\]\s*(?:\(|$)")
 @cache
 def config_units() -> dict[str, str]:
     """Every config key (dotted) and its unit ("" when dimensionless), from the schema."""
+    from vibrobox.config.messages import config_keys
     from vibrobox.config.schema import TABLES
 
     units: dict[str, str] = {}
     for path, model in TABLES.items():
-        for name, field in model.model_fields.items():
+        for name, field in config_keys(model).items():
             if (*path, name) in TABLES:
                 continue  # a sub-table, not a value
             match = _UNIT.search(field.description or "")

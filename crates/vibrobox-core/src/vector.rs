@@ -75,6 +75,8 @@ pub trait Vector:
     fn spin_norm2(w: Self::Spin) -> f64;
     /// The components of ω (one in 2D, three in 3D), for checks and outputs.
     fn spin_components(w: Self::Spin) -> Vec<f64>;
+    /// The angular velocity with these components (one in 2D, three in 3D).
+    fn spin_from(c: &[f64]) -> Self::Spin;
     /// Rotational kinetic energy (I/2)|ω|² given I/2 (in 2D written as (I/2) ω ω, the
     /// engine's original order of operations).
     fn spin_energy(half_inertia: f64, w: Self::Spin) -> f64;
@@ -144,6 +146,9 @@ impl Vector for Vec2 {
     }
     fn spin_components(w: f64) -> Vec<f64> {
         vec![w]
+    }
+    fn spin_from(c: &[f64]) -> f64 {
+        c[0]
     }
     #[inline]
     fn spin_energy(half_inertia: f64, w: f64) -> f64 {
@@ -283,6 +288,9 @@ impl Vector for Vec3 {
     }
     fn spin_components(w: Vec3) -> Vec<f64> {
         vec![w.x, w.y, w.z]
+    }
+    fn spin_from(c: &[f64]) -> Vec3 {
+        Vec3::new(c[0], c[1], c[2])
     }
     #[inline]
     fn spin_energy(half_inertia: f64, w: Vec3) -> f64 {

@@ -121,6 +121,13 @@ impl AnyEngine {
         })
     }
 
+    fn from_frame(cfg: EngineConfig, start: &Frame) -> Result<Self, Error> {
+        Ok(match cfg.dimensions {
+            3 => AnyEngine::Spheres(vibrobox_core::Engine3d::from_frame(cfg, start)?),
+            _ => AnyEngine::Disks(vibrobox_core::Engine::from_frame(cfg, start)?),
+        })
+    }
+
     fn load_checkpoint(data: &[u8]) -> Result<Self, Error> {
         Ok(match vibrobox_core::checkpoint::raw::dimensions(data)? {
             3 => AnyEngine::Spheres(vibrobox_core::Engine3d::load_checkpoint(data)?),
@@ -172,6 +179,38 @@ impl Engine {
             let cfg = EngineConfig::from_json(config_json)?;
             cfg.preflight_memory()?;
             AnyEngine::new(cfg)
+        })?;
+        Ok(Engine { inner, poisoned })
+    }
+
+    /// A new engine at t = 0 whose particles start in `state`: a dict of 1-D float arrays `x`,
+    /// `z`, `vx`, `vz`, `omega` (3D: also `y`, `vy`, and `omega` the N × 3 components
+    /// flattened), such as a run's last snapshot. Every value is verified first (a ConfigError
+    /// on `initial_state` says what is wrong).
+    #[staticmethod]
+    fn from_state(config_json: &str, state: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let column = |name: &str| -> PyResult<Vec<f64>> {
+            match state.get_item(name)? {
+                Some(v) => v.extract::<Vec<f64>>(),
+                None => Ok(Vec::new()),
+            }
+        };
+        let frame = Frame {
+            time: 0.0,
+            piston_z: 0.0,
+            x: column("x")?,
+            y: column("y")?,
+            z: column("z")?,
+            vx: column("vx")?,
+            vy: column("vy")?,
+            vz: column("vz")?,
+            omega: column("omega")?,
+        };
+        let mut poisoned = false;
+        let inner = guarded(&mut poisoned, || {
+            let cfg = EngineConfig::from_json(config_json)?;
+            cfg.preflight_memory()?;
+            AnyEngine::from_frame(cfg, &frame)
         })?;
         Ok(Engine { inner, poisoned })
     }

@@ -55,6 +55,7 @@ ENGINE_KEYS: dict[str, str] = {
     "boundary_y": "boundary.y",
     "side_law": "collisions.walls",
     "side_tangential_restitution": "collisions.walls.tangential_restitution",
+    "initial_state": "initial.from",
     # The observers of issue 10.
     "velocity_histograms": "output.velocity_histograms",
     "velocity_bands": "output.velocity_bands",

@@ -61,19 +61,25 @@ def fmt_value(value: Any) -> str:
     return repr(value)
 
 
+def config_keys(model: Any) -> dict[str, Any]:
+    """A table's keys as a user writes them (a field's alias where it has one: ``from`` for
+    ``from_``), each with its pydantic field."""
+    return {(f.alias or name): f for name, f in model.model_fields.items()}
+
+
 def field_allowed(loc: tuple[str, ...], tables: Tables) -> str:
     model = tables.get(loc[:-1])
-    if model is None or loc[-1] not in model.model_fields:
+    if model is None or loc[-1] not in config_keys(model):
         return ""
-    extra = model.model_fields[loc[-1]].json_schema_extra
+    extra = config_keys(model)[loc[-1]].json_schema_extra
     return str(extra.get("allowed", "")) if isinstance(extra, dict) else ""
 
 
 def field_is_int(loc: tuple[str, ...], tables: Tables) -> bool:
     model = tables.get(loc[:-1])
-    if model is None or loc[-1] not in model.model_fields:
+    if model is None or loc[-1] not in config_keys(model):
         return False
-    annotation = model.model_fields[loc[-1]].annotation
+    annotation = config_keys(model)[loc[-1]].annotation
     return annotation is int or annotation == (int | None)
 
 
@@ -100,7 +106,7 @@ def config_error(exc: ValidationError, tables: Tables) -> ConfigError:
             continue
         if kind == "extra_forbidden":
             model = tables.get(loc[:-1])
-            allowed = ", ".join(model.model_fields) if model is not None else ""
+            allowed = ", ".join(config_keys(model)) if model is not None else ""
             message = f"unknown key '{key}' (allowed: {allowed})"
         elif kind in ("model_type", "model_attributes_type", "dict_type"):
             message = f"{key} = {fmt_value(value)}: must be a table"

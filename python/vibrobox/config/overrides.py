@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from vibrobox.config.limits import EXCLUSIVE
-from vibrobox.config.messages import Tables
+from vibrobox.config.messages import Tables, config_keys
 from vibrobox.errors import ConfigError
 
 __all__ = ["check_dotted", "plain", "set_dotted"]
@@ -37,7 +37,7 @@ def check_dotted(dotted: str, tables: Tables) -> list[str]:
             parent = ".".join(table)
             message = f"unknown key '{dotted}' ({parent} is a value, not a table)"
             raise ConfigError(message, [(dotted, message)])
-        fields = tables[table].model_fields
+        fields = config_keys(tables[table])
         if parts[depth] not in fields:
             message = (f"unknown key '{'.'.join(parts[: depth + 1])}' "
                        f"(allowed: {', '.join(fields)})")

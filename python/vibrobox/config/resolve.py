@@ -101,6 +101,8 @@ class Resolved:
     waveform: str = "two-parabola"
     side_law: dict[str, Any] | None = None
     side_tangential: float = -1.0
+    initial_from: str | None = None
+    initial_from_sha256: str | None = None
     piston_speed: float = 0.0
     piston_acceleration: float = 0.0
 
@@ -160,6 +162,7 @@ def resolve(cfg: Config) -> Resolved:
     piston_law, piston_t = _law(c, c.piston)
     lid_law, lid_t = _law(c, c.lid)
     side_law, side_t = _side_walls(cfg)
+    start = _initial_from(cfg)
     return Resolved(
         particles=disks.particles, layers=disks.layers,
         rest_height=disks.layers * cfg.system.diameter, height=height.height,
@@ -170,8 +173,27 @@ def resolve(cfg: Config) -> Resolved:
         lid_law=lid_law, pair_tangential=pair_t, piston_tangential=piston_t,
         lid_tangential=lid_t, dimensions=cfg.system.dimensions, depth=depth,
         waveform=cfg.piston.waveform, side_law=side_law, side_tangential=side_t,
+        initial_from=start[0], initial_from_sha256=start[1],
         **_piston_peaks(cfg, piston),
     )
+
+
+def _initial_from(cfg: Config) -> tuple[str | None, str | None]:
+    """Where ``initial.from`` takes the starting state: the file (absolute) and its SHA-256,
+    which must match ``initial.from_sha256`` when that is given."""
+    from vibrobox.io.state import sha256_of, state_file
+
+    i = cfg.initial
+    if i.from_ is None:
+        if i.from_sha256 is not None:
+            raise problem("initial.from_sha256", i.from_sha256, "only with initial.from")
+        return None, None
+    path = state_file(i.from_)
+    digest = sha256_of(path)
+    if i.from_sha256 is not None and i.from_sha256 != digest:
+        raise problem("initial.from_sha256", i.from_sha256,
+                      f"{path} has SHA-256 {digest}: the file changed since it was recorded")
+    return str(path), digest
 
 
 def _side_walls(cfg: Config) -> tuple[dict[str, Any] | None, float]:

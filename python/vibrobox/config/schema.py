@@ -137,8 +137,18 @@ class CollisionsConfig(_Table):
 class InitialConfig(_Table):
     """``[initial]``: the starting state."""
 
+    # ``from`` is a Python keyword: the field is ``from_``, the key ``from``.
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True,
+                              populate_by_name=True)
+
     speed: float = _num(0.5, "initial speed of every disk, random directions [m/s]",
                         **engine_bound("initial_speed"))
+    from_: str | None = Field(None, alias="from", description=(
+        "start from the last state of a finished run: its directory, its final_state.parquet "
+        "or a checkpoint (.vbx); the same particles, this config's drive"))
+    from_sha256: str | None = Field(None, description=(
+        "SHA-256 of that state file; the resolved config records it, and a file that changed "
+        "since is refused"))
 
 
 class RunConfig(_Table):
@@ -293,7 +303,7 @@ class Config(_Table):
 
     def input_dict(self) -> dict[str, Any]:
         """The keys this config was given, as a nested dict (without ``vibrobox_version``)."""
-        return self.model_dump(exclude_unset=True, exclude_none=True,
+        return self.model_dump(exclude_unset=True, exclude_none=True, by_alias=True,
                                exclude={"vibrobox_version"})
 
     def to_dict(self) -> dict[str, Any]:
@@ -350,7 +360,9 @@ class Config(_Table):
             "piston": {"amplitude": r.amplitude, "frequency": p.frequency,
                        "waveform": p.waveform},
             "collisions": collisions,
-            "initial": {"speed": self.initial.speed},
+            "initial": {"speed": self.initial.speed,
+                        **({"from": r.initial_from, "from_sha256": r.initial_from_sha256}
+                           if r.initial_from is not None else {})},
             "run": run_table,
             "output": _output_table(self.output),
         }

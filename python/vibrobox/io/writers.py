@@ -219,6 +219,10 @@ def _write_files(result: Result, out: Path) -> None:
         result.fields.to_parquet(out / "fields.parquet", index=False)
     if result.fields_phase is not None:
         result.fields_phase.to_parquet(out / "fields_phase.parquet", index=False)
+    if result.final_state is not None:
+        from vibrobox.io.state import STATE_FILE, write_state
+
+        write_state(out / STATE_FILE, result.final_state)
     lid = None if cfg.boundary.z == "periodic" else cfg.resolved.height
     write_snapshots(out, result.snapshots, diameter=cfg.system.diameter,
                     width=cfg.system.width, lid_height=lid, fmt=cfg.output.snapshot_format,

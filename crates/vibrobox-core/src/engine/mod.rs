@@ -54,7 +54,7 @@ use crate::collision::Roughness;
 use crate::config::{BoundarySide, BoundaryZ, EngineConfig, Neighbours};
 use crate::error::{Error, Result};
 use crate::fields::Fields;
-use crate::init::{initial_state, remove_drift, Region3};
+use crate::init::{from_axes, initial_state, remove_drift, Region3};
 use crate::observe::{Frame, Measurement};
 use crate::piston::Piston;
 use crate::restitution::Restitution;
@@ -308,6 +308,88 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             e.predict_all(i, NO_PARTNER as usize);
         }
         e.schedule_global();
+        Ok(e)
+    }
+
+    /// A new simulation at t = 0 (the piston at its lowest point) whose particles start in the
+    /// states of `start` — positions, velocities and spins, such as the last frame of an
+    /// earlier run — under `cfg` (for frequency ramps and hysteresis: the same particles, a new
+    /// drive). Nothing in `start` is trusted: the number of values of every column, that every
+    /// value is finite, that every particle is inside the box at t = 0 (periodic coordinates
+    /// are wrapped into it), and, once they are placed, that no two overlap are all verified; a
+    /// refusal is a config error on `initial_state` saying what is wrong. The zero-momentum
+    /// start does not apply: the state is taken as it is.
+    pub fn from_frame(cfg: EngineConfig, start: &Frame) -> Result<Self> {
+        cfg.validate()?;
+        let mut e = Self::skeleton(cfg);
+        let refuse = |what: String| Err(Error::config("initial_state", "(the given state)", &what));
+        let (n, three_d) = (e.n, V::DIM == 3);
+        let spin = if three_d { 3 } else { 1 };
+        let columns = [
+            ("x", start.x.len(), n),
+            ("z", start.z.len(), n),
+            ("vx", start.vx.len(), n),
+            ("vz", start.vz.len(), n),
+            ("y", start.y.len(), if three_d { n } else { 0 }),
+            ("vy", start.vy.len(), if three_d { n } else { 0 }),
+            ("omega", start.omega.len(), spin * n),
+        ];
+        for (name, got, want) in columns {
+            if got != want {
+                return refuse(format!("{name} has {got} values; this {}D config of {n} particles needs {want}", V::DIM));
+            }
+        }
+        let all = [&start.x, &start.y, &start.z, &start.vx, &start.vy, &start.vz, &start.omega];
+        if let Some((k, _)) = all.iter().enumerate().find(|(_, c)| c.iter().any(|v| !v.is_finite())) {
+            return refuse(format!("{} holds a value that is not a finite number", ["x", "y", "z", "vx", "vy", "vz", "omega"][k]));
+        }
+        let (r, cfg) = (e.radius, &e.cfg);
+        let tol = 1e-9 * cfg.diameter;
+        // Where a centre may be at t = 0, the piston at its lowest point.
+        let (z_lo, z_hi) = match cfg.boundary {
+            BoundaryZ::PistonLid => (-cfg.amplitude + r, cfg.height - r),
+            BoundaryZ::Walls => (r, cfg.height - r),
+            BoundaryZ::Periodic => (f64::NEG_INFINITY, f64::INFINITY),
+        };
+        let sides = [(cfg.boundary_x, cfg.width), (cfg.boundary_y, cfg.depth)];
+        let mut disks = Vec::with_capacity(n);
+        for i in 0..n {
+            let y = if three_d { start.y[i] } else { 0.0 };
+            let mut p: V = from_axes([start.x[i], y, start.z[i]]);
+            for (k, &(side, extent)) in sides.iter().enumerate().take(V::DIM - 1) {
+                let c = p.axis(k);
+                if side == BoundarySide::Walls {
+                    if c < r - tol || c > extent - r + tol {
+                        return refuse(format!("particle {i} at {} = {c} m is not inside the side walls", ["x", "y"][k]));
+                    }
+                } else {
+                    *p.axis_mut(k) = wrap(c, extent);
+                }
+            }
+            let z = p.z();
+            match e.period_z {
+                Some(h) => *p.axis_mut(V::DIM - 1) = wrap(z, h),
+                None if z < z_lo - tol || z > z_hi + tol => {
+                    return refuse(format!(
+                        "particle {i} at z = {z} m is outside the box at t = 0 (its centre must be in [{z_lo}, {z_hi}] m, the piston at its lowest point)"
+                    ));
+                }
+                None => {}
+            }
+            let vel = from_axes([start.vx[i], if three_d { start.vy[i] } else { 0.0 }, start.vz[i]]);
+            disks.push(Disk { pos: p, vel, t: 0.0, omega: V::spin_from(&start.omega[spin * i..spin * (i + 1)]) });
+        }
+        e.disks = disks;
+        for (i, d) in e.disks.iter().enumerate() {
+            e.grid.insert(i, cell_at(&e.grid, d.pos));
+        }
+        for i in 0..e.n {
+            e.predict_all(i, NO_PARTNER as usize);
+        }
+        e.schedule_global();
+        if let Err(err) = e.check() {
+            return refuse(format!("the state breaks an invariant of this box: {err}"));
+        }
         Ok(e)
     }
 
