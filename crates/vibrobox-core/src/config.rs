@@ -521,7 +521,7 @@ impl EngineConfig {
             }
             d => return Err(Error::config("dimensions", d, "must be 2 or 3")),
         }
-        if !(self.gravity.abs() <= MAX_GRAVITY) {
+        if self.gravity.is_nan() || self.gravity.abs() > MAX_GRAVITY {
             return Err(Error::config(
                 "gravity",
                 self.gravity,
