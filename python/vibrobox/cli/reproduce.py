@@ -26,7 +26,8 @@ def reproduce(
     targets: Annotated[
         list[str],
         typer.Argument(help="What to reproduce: fig1, fig2, fig3, fig4, gap, rough, width, "
-                            "gamma, tc, convergence, or all.", show_default=False),
+                            "gamma, tc, convergence, dim3 (beyond the paper: Fig. 2(b) and "
+                            "4(d) in 3D), or all.", show_default=False),
     ],
     out: Annotated[
         Path, typer.Option("--out", "-o", help="Where figures, tables and claims go.")

@@ -37,6 +37,7 @@ from vibrobox.io.writers import json_text
 from vibrobox.observables import count_names
 from vibrobox.reproduction import (
     convergence,
+    dim3,
     fig1,
     fig2,
     fig3,
@@ -68,7 +69,7 @@ TARGET_NAMES: tuple[str, ...] = tuple(studies.TARGETS)
 #: Each target's module: ``tables(ctx)``, ``claims(ctx, derived)``, ``draw(ctx, derived)``.
 TARGETS: dict[str, ModuleType] = {
     "fig1": fig1, "fig2": fig2, "fig3": fig3, "fig4": fig4, "convergence": convergence,
-    "tc": tc, "gap": gap, "width": width, "rough": rough, "gamma": gamma,
+    "tc": tc, "gap": gap, "width": width, "rough": rough, "gamma": gamma, "dim3": dim3,
 }
 
 

@@ -199,6 +199,32 @@ def gamma_sweeps(s: Scale) -> list[SweepSpec]:
         description="Sec. III C: the reference points (Fig. 2(b))")]
 
 
+#: The 3D boxes of ``dim3``: 2 cm x 2 cm (10 d x 10 d, 100 spheres per layer), periodic in x
+#: and y, and a larger one, 3 cm x 3 cm (225 per layer), to check that the box size changes
+#: nothing that matters.
+DIM3_BOX = 0.02
+DIM3_CHECK_BOX = 0.03
+#: The n and f of the box-size check (those of the scale's Fig. 4 layers among them).
+DIM3_CHECK_LAYERS = (0.5, 1.0, 2.0, 4.0)
+DIM3_CHECK_FREQUENCIES = (10.0, 20.0, 30.0)
+
+
+def dim3_sweeps(s: Scale) -> list[SweepSpec]:
+    """Beyond the paper: Fig. 2(b) and Fig. 4(d) in 3D (spheres, r(v), g = 9.8, A = 25 mm, the
+    lid 15 mm above the bed at rest), at the 11 frequencies and Fig. 4's n; and the same at
+    three n and f in a larger box."""
+    three_d = {**R_V, "system.dimensions": 3}
+    check = [n for n in s.fig4_layers if n in DIM3_CHECK_LAYERS] or list(s.fig4_layers)
+    return [SweepSpec(
+        name="dim3-rv", base=s.base(**three_d, **{"system.width": DIM3_BOX}),
+        grid=_grid(system__layers=s.fig4_layers, piston__frequency=FREQUENCIES),
+        description="3D: Fig. 2(b) and Fig. 4(d) with spheres in a 2 cm x 2 cm box"),
+        SweepSpec(
+        name="dim3-box", base=s.base(**three_d, **{"system.width": DIM3_CHECK_BOX}),
+        grid=_grid(system__layers=check, piston__frequency=DIM3_CHECK_FREQUENCIES),
+        description="3D: the box-size check, 3 cm x 3 cm")]
+
+
 #: The representative points of the t_c study and of the convergence study, as overrides.
 REPRESENTATIVE: dict[str, dict[str, Any]] = {
     "rv-n1-f20": {**R_V, "system.layers": 1.0, "piston.frequency": 20.0},
@@ -266,6 +292,7 @@ TARGETS: dict[str, Any] = {
     "width": width_sweeps,
     "rough": rough_sweeps,
     "gamma": gamma_sweeps,
+    "dim3": dim3_sweeps,
 }
 
 
