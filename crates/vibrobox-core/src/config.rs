@@ -38,6 +38,22 @@ impl Waveform {
     pub const NAMES: [&'static str; 2] = ["two-parabola", "sine"];
 }
 
+/// What closes the box along a horizontal axis (x, or y in 3D).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundarySide {
+    /// Periodic (the paper's box, and the default).
+    #[default]
+    Periodic,
+    /// Two fixed side walls, at 0 and at the box's extent along the axis, with the law
+    /// `side_law`.
+    Walls,
+}
+
+fn is_periodic(b: &BoundarySide) -> bool {
+    *b == BoundarySide::Periodic
+}
+
 /// How pair predictions find their candidates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -83,6 +99,19 @@ pub struct EngineConfig {
     pub gravity: f64,
     /// What closes the box in z.
     pub boundary: BoundaryZ,
+    /// What closes it along x (periodic by default; omitted from the JSON when periodic).
+    #[serde(default, skip_serializing_if = "is_periodic")]
+    pub boundary_x: BoundarySide,
+    /// What closes it along y in 3D (periodic by default; omitted from the JSON when periodic).
+    #[serde(default, skip_serializing_if = "is_periodic")]
+    pub boundary_y: BoundarySide,
+    /// Restitution law of the side walls (required when there are side walls; omitted from
+    /// the JSON when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub side_law: Option<Restitution>,
+    /// Tangential restitution of disk–side wall collisions (−1 = smooth, the default).
+    #[serde(default = "smooth", skip_serializing_if = "is_smooth")]
+    pub side_tangential_restitution: f64,
     /// Lid height above the piston's highest position (piston-lid), or box height [m].
     pub height: f64,
     /// Piston peak-to-peak amplitude A [m] (piston-lid only; 0 = static floor).
@@ -165,6 +194,10 @@ pub const MAX_AREA_FRACTION: f64 = 0.8;
 /// cubic lattice's π/6 ≈ 0.524 and far below random close packing (about 0.64), so the initial
 /// placement always finds room.
 pub const MAX_VOLUME_FRACTION: f64 = 0.5;
+/// The largest |g| [m/s²]: 10⁴ times Earth's, beyond any shaker or centrifuge. A far larger g
+/// (the value is a user's) pins a bed to a wall in bounces of ever shorter period, which the TC
+/// model keeps finite but which no run could get through.
+pub const MAX_GRAVITY: f64 = 1e5;
 
 /// The most disks a config may ask for.
 pub const MAX_PARTICLES: usize = 200_000_000;
@@ -206,7 +239,7 @@ pub const LIMITS: &[Limit] = &[
     limit("diameter", 0.0, false, INF, false, "m"),
     limit("mass", 0.0, false, INF, false, "kg"),
     limit("width", 0.0, false, INF, false, "m"),
-    limit("gravity", -INF, false, INF, false, "m/s^2"),
+    limit("gravity", -MAX_GRAVITY, true, MAX_GRAVITY, true, "m/s^2"),
     limit("height", 0.0, false, INF, false, "m"),
     limit("amplitude", 0.0, true, INF, false, "m"),
     limit("frequency", 0.0, true, INF, false, "Hz"),
@@ -266,6 +299,9 @@ fn is_default_velocity_bins(n: &usize) -> bool {
 fn smooth() -> f64 {
     -1.0
 }
+fn is_smooth(b: &f64) -> bool {
+    *b == -1.0
+}
 fn default_profile_bins() -> usize {
     50
 }
@@ -312,6 +348,11 @@ fn tangential(key: &str, v: f64) -> Result<()> {
 }
 
 impl EngineConfig {
+    /// Whether the box has side walls along x or y.
+    pub fn has_side_walls(&self) -> bool {
+        self.boundary_x == BoundarySide::Walls || self.boundary_y == BoundarySide::Walls
+    }
+
     /// Parses the JSON form (what the Python package sends).
     pub fn from_json(text: &str) -> Result<Self> {
         let cfg: EngineConfig = serde_json::from_str(text).map_err(|e| Self::json_error(text, e))?;
@@ -349,6 +390,10 @@ impl EngineConfig {
             width,
             gravity: 9.8,
             boundary: BoundaryZ::PistonLid,
+            boundary_x: BoundarySide::Periodic,
+            boundary_y: BoundarySide::Periodic,
+            side_law: None,
+            side_tangential_restitution: -1.0,
             height: layers * d + 0.015,
             amplitude: 0.025,
             frequency: f,
@@ -515,8 +560,12 @@ impl EngineConfig {
             }
             d => return Err(Error::config("dimensions", d, "must be 2 or 3")),
         }
-        if !self.gravity.is_finite() {
-            return Err(Error::config("gravity", self.gravity, "must be a finite number"));
+        if self.gravity.is_nan() || self.gravity.abs() > MAX_GRAVITY {
+            return Err(Error::config(
+                "gravity",
+                self.gravity,
+                &format!("must be a number between -{MAX_GRAVITY:e} and {MAX_GRAVITY:e} m/s^2"),
+            ));
         }
         positive("height", self.height, "m")?;
         if self.width < 3.0 * self.diameter {
@@ -552,6 +601,18 @@ impl EngineConfig {
         tangential("pair_tangential_restitution", self.pair_tangential_restitution)?;
         tangential("piston_tangential_restitution", self.piston_tangential_restitution)?;
         tangential("lid_tangential_restitution", self.lid_tangential_restitution)?;
+        tangential("side_tangential_restitution", self.side_tangential_restitution)?;
+        if self.dimensions == 2 && self.boundary_y != BoundarySide::Periodic {
+            return Err(Error::config("boundary_y", "walls", "must be periodic (absent) in 2D: a 2D box has no y axis"));
+        }
+        match (self.has_side_walls(), &self.side_law) {
+            (true, None) => return Err(Error::config("side_law", "(none)", "a box with side walls needs their restitution law")),
+            (true, Some(law)) => law.validate("side_law")?,
+            (false, Some(_)) => {
+                return Err(Error::config("side_law", "(given)", "only for a box with side walls (boundary_x or boundary_y = walls)"))
+            }
+            (false, None) => {}
+        }
         non_negative("contact_time", self.contact_time, "s")?;
         non_negative("initial_speed", self.initial_speed, "m/s")?;
         non_negative("warmup_seconds", self.warmup_seconds, "s")?;

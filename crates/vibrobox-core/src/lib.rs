@@ -36,7 +36,7 @@ pub mod vector;
 pub mod velocities;
 
 pub use calendar::{Calendar, ReferenceHeap, TournamentTree};
-pub use config::{BoundaryZ, EngineConfig, Limit, Neighbours, Waveform, LIMITS, MAX_AREA_FRACTION, MAX_VOLUME_FRACTION};
+pub use config::{BoundarySide, BoundaryZ, EngineConfig, Limit, Neighbours, Waveform, LIMITS, MAX_AREA_FRACTION, MAX_VOLUME_FRACTION};
 pub use drive::Drive;
 pub use engine::{Counters, Disk, Engine, Engine3d, EventKind, HeapBytes};
 pub use error::{Error, Result};

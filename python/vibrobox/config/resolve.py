@@ -99,6 +99,10 @@ class Resolved:
     dimensions: int = 2
     depth: float | None = None
     waveform: str = "two-parabola"
+    side_law: dict[str, Any] | None = None
+    side_tangential: float = -1.0
+    initial_from: str | None = None
+    initial_from_sha256: str | None = None
     piston_speed: float = 0.0
     piston_acceleration: float = 0.0
 
@@ -157,6 +161,8 @@ def resolve(cfg: Config) -> Resolved:
     pair_law, pair_t = _law(c, None)
     piston_law, piston_t = _law(c, c.piston)
     lid_law, lid_t = _law(c, c.lid)
+    side_law, side_t = _side_walls(cfg)
+    start = _initial_from(cfg)
     return Resolved(
         particles=disks.particles, layers=disks.layers,
         rest_height=disks.layers * cfg.system.diameter, height=height.height,
@@ -166,8 +172,40 @@ def resolve(cfg: Config) -> Resolved:
         snapshot_times=snapshots, pair_law=pair_law, piston_law=piston_law,
         lid_law=lid_law, pair_tangential=pair_t, piston_tangential=piston_t,
         lid_tangential=lid_t, dimensions=cfg.system.dimensions, depth=depth,
-        waveform=cfg.piston.waveform, **_piston_peaks(cfg, piston),
+        waveform=cfg.piston.waveform, side_law=side_law, side_tangential=side_t,
+        initial_from=start[0], initial_from_sha256=start[1],
+        **_piston_peaks(cfg, piston),
     )
+
+
+def _initial_from(cfg: Config) -> tuple[str | None, str | None]:
+    """Where ``initial.from`` takes the starting state: the file (absolute) and its SHA-256,
+    which must match ``initial.from_sha256`` when that is given."""
+    from vibrobox.io.state import sha256_of, state_file
+
+    i = cfg.initial
+    if i.from_ is None:
+        if i.from_sha256 is not None:
+            raise problem("initial.from_sha256", i.from_sha256, "only with initial.from")
+        return None, None
+    path = state_file(i.from_)
+    digest = sha256_of(path)
+    if i.from_sha256 is not None and i.from_sha256 != digest:
+        raise problem("initial.from_sha256", i.from_sha256,
+                      f"{path} has SHA-256 {digest}: the file changed since it was recorded")
+    return str(path), digest
+
+
+def _side_walls(cfg: Config) -> tuple[dict[str, Any] | None, float]:
+    """The side walls' law and tangential restitution ([collisions.walls] over [collisions]),
+    or (None, -1) for a box periodic across; boundary.y = "walls" needs a 3D box."""
+    b = cfg.boundary
+    if b.y != "periodic" and cfg.system.dimensions == 2:
+        raise problem("boundary.y", b.y, 'a 2D box has no y axis; give it only with '
+                                         'system.dimensions = 3 (or use boundary.x)')
+    if b.x == "periodic" and b.y == "periodic":
+        return None, -1.0
+    return _law(cfg.collisions, cfg.collisions.walls)
 
 
 def _exclusive(table: BaseModel, section: str, first: str, second: str) -> None:

@@ -27,6 +27,7 @@ from vibrobox.config.limits import (
     ENGINE_LIMITS,
     BoundaryKind,
     LawName,
+    SideKind,
     Waveform,
     engine_bound,
 )
@@ -70,7 +71,8 @@ class SystemConfig(_Table):
     diameter: float = _num(0.002, "disk diameter d [m]", **engine_bound("diameter"))
     mass: float = _num(3e-5, "disk mass m [kg]", **engine_bound("mass"))
     width: float = _num(0.20, "box width L, periodic in x [m]", **engine_bound("width"))
-    gravity: float = Field(9.8, description="gravitational acceleration along -z [m/s^2]")
+    gravity: float = _num(9.8, "gravitational acceleration along -z [m/s^2]",
+                          **engine_bound("gravity"))
     # The allowed dimensions are the engine's (`_core.limits()["dimensions"]`), defined once.
     dimensions: int = _num(2, "2 (disks in the x-z plane) or 3 (spheres)",
                            **engine_bound("dimensions", integer=True))
@@ -81,9 +83,13 @@ class SystemConfig(_Table):
 
 
 class BoundaryConfig(_Table):
-    """``[boundary]``: what closes the box in z."""
+    """``[boundary]``: what closes the box in z, and along x (and y in 3D)."""
 
     z: BoundaryKind = Field("piston-lid", description="piston-lid, walls or periodic")
+    x: SideKind = Field("periodic", description="periodic, or walls: side walls at x = 0 and "
+                                                "x = L_x, with the law of collisions.walls")
+    y: SideKind = Field("periodic", description="3D only: periodic, or walls at y = 0 and "
+                                                "y = L_y")
     lid_gap: float | None = Field(None, description="h - h0 [m] (default 0.015)")
     height: float | None = _num(None, "lid height h, or box height [m]",
                                 **engine_bound("height"))
@@ -98,7 +104,8 @@ class PistonConfig(_Table):
 
 
 class LawOverride(_Table):
-    """``[collisions.piston]`` / ``[collisions.lid]``: any key given replaces the pair value."""
+    """``[collisions.piston]`` / ``[collisions.lid]`` / ``[collisions.walls]`` (the side walls):
+    any key given replaces the pair value."""
 
     law: LawName | None = Field(None, description="restitution law")
     r0: float | None = _num(None, "r(v0) of the McNamara-Falcon law", **engine_bound("r0"))
@@ -124,13 +131,24 @@ class CollisionsConfig(_Table):
                                **engine_bound("contact_time"))
     piston: LawOverride = Field(default_factory=LawOverride)
     lid: LawOverride = Field(default_factory=LawOverride)
+    walls: LawOverride = Field(default_factory=LawOverride)
 
 
 class InitialConfig(_Table):
     """``[initial]``: the starting state."""
 
+    # ``from`` is a Python keyword: the field is ``from_``, the key ``from``.
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True,
+                              populate_by_name=True)
+
     speed: float = _num(0.5, "initial speed of every disk, random directions [m/s]",
                         **engine_bound("initial_speed"))
+    from_: str | None = Field(None, alias="from", description=(
+        "start from the last state of a finished run: its directory, its final_state.parquet "
+        "or a checkpoint (.vbx); the same particles, this config's drive"))
+    from_sha256: str | None = Field(None, description=(
+        "SHA-256 of that state file; the resolved config records it, and a file that changed "
+        "since is refused"))
 
 
 class RunConfig(_Table):
@@ -285,7 +303,7 @@ class Config(_Table):
 
     def input_dict(self) -> dict[str, Any]:
         """The keys this config was given, as a nested dict (without ``vibrobox_version``)."""
-        return self.model_dump(exclude_unset=True, exclude_none=True,
+        return self.model_dump(exclude_unset=True, exclude_none=True, by_alias=True,
                                exclude={"vibrobox_version"})
 
     def to_dict(self) -> dict[str, Any]:
@@ -304,6 +322,11 @@ class Config(_Table):
             # was before 3D existed.
             system = {"dimensions": 3, **system, "depth": r.depth}
         boundary: dict[str, Any] = {"z": b.z}
+        # Side walls are written only when there are some, so a periodic box's resolved config
+        # (and a sweep point's id) stays what it was before they existed.
+        for axis in ("x", "y"):
+            if getattr(b, axis) != "periodic":
+                boundary[axis] = getattr(b, axis)
         if b.height is not None:
             boundary["height"] = b.height
         else:
@@ -312,7 +335,7 @@ class Config(_Table):
             "law": c.law, "r0": c.r0, "v0": c.v0, "restitution": c.restitution,
             "tangential_restitution": c.tangential_restitution, "contact_time": c.contact_time,
         }
-        for name in ("piston", "lid"):
+        for name in ("piston", "lid", "walls"):
             given = getattr(c, name).model_dump(exclude_none=True)
             if given:
                 collisions[name] = given
@@ -337,7 +360,9 @@ class Config(_Table):
             "piston": {"amplitude": r.amplitude, "frequency": p.frequency,
                        "waveform": p.waveform},
             "collisions": collisions,
-            "initial": {"speed": self.initial.speed},
+            "initial": {"speed": self.initial.speed,
+                        **({"from": r.initial_from, "from_sha256": r.initial_from_sha256}
+                           if r.initial_from is not None else {})},
             "run": run_table,
             "output": _output_table(self.output),
         }
@@ -386,6 +411,11 @@ class Config(_Table):
             extra.update(dimensions=3, depth=r.depth)
         if self.piston.waveform != "two-parabola":
             extra["waveform"] = self.piston.waveform
+        if r.side_law is not None:
+            for axis in ("x", "y"):
+                if getattr(self.boundary, axis) == "walls":
+                    extra[f"boundary_{axis}"] = "walls"
+            extra.update(side_law=dict(r.side_law), side_tangential_restitution=r.side_tangential)
         o = self.output
         if o.velocity_histograms:
             extra.update(velocity_histograms=True, velocity_bands=o.velocity_bands,
@@ -436,6 +466,7 @@ _MODELS: dict[tuple[str, ...], type[BaseModel]] = {
     ("collisions",): CollisionsConfig,
     ("collisions", "piston"): LawOverride,
     ("collisions", "lid"): LawOverride,
+    ("collisions", "walls"): LawOverride,
     ("initial",): InitialConfig,
     ("run",): RunConfig,
     ("output",): OutputConfig,

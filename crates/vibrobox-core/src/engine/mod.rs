@@ -52,11 +52,11 @@ pub use wall::{Motion, Wall, WallId};
 use crate::calendar::{Calendar, TournamentTree};
 use crate::cells::CellGrid;
 use crate::collision::Roughness;
-use crate::config::{BoundaryZ, EngineConfig, Neighbours};
+use crate::config::{BoundarySide, BoundaryZ, EngineConfig, Neighbours};
 use crate::drive::Drive;
 use crate::error::{Error, Result};
 use crate::fields::Fields;
-use crate::init::{initial_state, remove_drift, Region3};
+use crate::init::{from_axes, initial_state, remove_drift, Region3};
 use crate::observe::{Frame, Measurement};
 use crate::restitution::Restitution;
 use crate::vec2::Vec2;
@@ -143,6 +143,8 @@ pub struct Counters {
     pub piston_collisions: u64,
     /// Disk–lid (top wall) collisions.
     pub lid_collisions: u64,
+    /// Disk–side wall collisions (boxes with side walls).
+    pub side_collisions: u64,
     /// Collisions made elastic by the TC model.
     pub tc_elastic_collisions: u64,
     /// Cell crossings.
@@ -158,7 +160,7 @@ pub struct Counters {
 impl Counters {
     /// All collisions, of every kind.
     pub fn collisions(&self) -> u64 {
-        self.pair_collisions + self.piston_collisions + self.lid_collisions
+        self.pair_collisions + self.piston_collisions + self.lid_collisions + self.side_collisions
     }
 }
 
@@ -197,7 +199,10 @@ pub struct Engine<C: Calendar = TournamentTree, V: Vector = Vec2> {
     pub(crate) pair_law: Restitution,
     pub(crate) pair_rough: Roughness,
     /// The walls, indexed by [`WallId`] (`None` where the box has no such wall).
-    pub(crate) walls: [Option<Wall<V>>; 2],
+    pub(crate) walls: [Option<Wall<V>>; 6],
+    /// The horizontal axes closed by side walls, with their extent: (axis, L) for x (0, L_x)
+    /// and, in 3D, y (1, L_y).
+    pub(crate) side_axes: Vec<(usize, f64)>,
     pub(crate) contact_time: f64,
     pub(crate) disks: Vec<Disk<V>>,
     pub(crate) stamp: Vec<u64>,
@@ -270,10 +275,30 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             },
             BoundaryZ::Periodic => Region3 { width, depth, z_lo: 0.0, z_hi: cfg.height, periodic_z: true, settle_down: false },
         };
-        let (positions, mut velocities) = initial_state::<V>(e.n, cfg.diameter, region, cfg.initial_speed, &mut rng)?;
-        if cfg.boundary == BoundaryZ::Periodic && cfg.gravity == 0.0 {
-            remove_drift(&mut velocities, cfg.initial_speed);
+        // Side walls: the centres are placed in a periodic box one diameter narrower along each
+        // closed axis, then moved by a radius, so they keep their distances and stay a radius
+        // from the walls.
+        let mut region = region;
+        let closed = [cfg.boundary_x == BoundarySide::Walls, V::DIM == 3 && cfg.boundary_y == BoundarySide::Walls];
+        if closed[0] {
+            region.width -= cfg.diameter;
         }
+        if closed[1] {
+            region.depth -= cfg.diameter;
+        }
+        let (mut positions, mut velocities) = initial_state::<V>(e.n, cfg.diameter, region, cfg.initial_speed, &mut rng)?;
+        for p in positions.iter_mut() {
+            for (k, &c) in closed.iter().enumerate() {
+                if c {
+                    *p.axis_mut(k) += radius;
+                }
+            }
+        }
+        // Zero total momentum along every axis where it is conserved: x and y unless closed by
+        // side walls, z only in a periodic box without gravity.
+        let mut conserved = [!closed[0], !closed[1], false];
+        conserved[V::DIM - 1] = cfg.boundary == BoundaryZ::Periodic && cfg.gravity == 0.0;
+        remove_drift(&mut velocities, &conserved[..V::DIM], cfg.initial_speed);
         e.disks = positions.iter().zip(&velocities).map(|(&pos, &vel)| Disk { pos, vel, t: 0.0, omega: V::Spin::default() }).collect();
         for (i, d) in e.disks.iter().enumerate() {
             e.grid.insert(i, cell_at(&e.grid, d.pos));
@@ -282,6 +307,88 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             e.predict_all(i, NO_PARTNER as usize);
         }
         e.schedule_global();
+        Ok(e)
+    }
+
+    /// A new simulation at t = 0 (the piston at its lowest point) whose particles start in the
+    /// states of `start` — positions, velocities and spins, such as the last frame of an
+    /// earlier run — under `cfg` (for frequency ramps and hysteresis: the same particles, a new
+    /// drive). Nothing in `start` is trusted: the number of values of every column, that every
+    /// value is finite, that every particle is inside the box at t = 0 (periodic coordinates
+    /// are wrapped into it), and, once they are placed, that no two overlap are all verified; a
+    /// refusal is a config error on `initial_state` saying what is wrong. The zero-momentum
+    /// start does not apply: the state is taken as it is.
+    pub fn from_frame(cfg: EngineConfig, start: &Frame) -> Result<Self> {
+        cfg.validate()?;
+        let mut e = Self::skeleton(cfg);
+        let refuse = |what: String| Err(Error::config("initial_state", "(the given state)", &what));
+        let (n, three_d) = (e.n, V::DIM == 3);
+        let spin = if three_d { 3 } else { 1 };
+        let columns = [
+            ("x", start.x.len(), n),
+            ("z", start.z.len(), n),
+            ("vx", start.vx.len(), n),
+            ("vz", start.vz.len(), n),
+            ("y", start.y.len(), if three_d { n } else { 0 }),
+            ("vy", start.vy.len(), if three_d { n } else { 0 }),
+            ("omega", start.omega.len(), spin * n),
+        ];
+        for (name, got, want) in columns {
+            if got != want {
+                return refuse(format!("{name} has {got} values; this {}D config of {n} particles needs {want}", V::DIM));
+            }
+        }
+        let all = [&start.x, &start.y, &start.z, &start.vx, &start.vy, &start.vz, &start.omega];
+        if let Some((k, _)) = all.iter().enumerate().find(|(_, c)| c.iter().any(|v| !v.is_finite())) {
+            return refuse(format!("{} holds a value that is not a finite number", ["x", "y", "z", "vx", "vy", "vz", "omega"][k]));
+        }
+        let (r, cfg) = (e.radius, &e.cfg);
+        let tol = 1e-9 * cfg.diameter;
+        // Where a centre may be at t = 0, the piston at its lowest point.
+        let (z_lo, z_hi) = match cfg.boundary {
+            BoundaryZ::PistonLid => (-cfg.amplitude + r, cfg.height - r),
+            BoundaryZ::Walls => (r, cfg.height - r),
+            BoundaryZ::Periodic => (f64::NEG_INFINITY, f64::INFINITY),
+        };
+        let sides = [(cfg.boundary_x, cfg.width), (cfg.boundary_y, cfg.depth)];
+        let mut disks = Vec::with_capacity(n);
+        for i in 0..n {
+            let y = if three_d { start.y[i] } else { 0.0 };
+            let mut p: V = from_axes([start.x[i], y, start.z[i]]);
+            for (k, &(side, extent)) in sides.iter().enumerate().take(V::DIM - 1) {
+                let c = p.axis(k);
+                if side == BoundarySide::Walls {
+                    if c < r - tol || c > extent - r + tol {
+                        return refuse(format!("particle {i} at {} = {c} m is not inside the side walls", ["x", "y"][k]));
+                    }
+                } else {
+                    *p.axis_mut(k) = wrap(c, extent);
+                }
+            }
+            let z = p.z();
+            match e.period_z {
+                Some(h) => *p.axis_mut(V::DIM - 1) = wrap(z, h),
+                None if z < z_lo - tol || z > z_hi + tol => {
+                    return refuse(format!(
+                        "particle {i} at z = {z} m is outside the box at t = 0 (its centre must be in [{z_lo}, {z_hi}] m, the piston at its lowest point)"
+                    ));
+                }
+                None => {}
+            }
+            let vel = from_axes([start.vx[i], if three_d { start.vy[i] } else { 0.0 }, start.vz[i]]);
+            disks.push(Disk { pos: p, vel, t: 0.0, omega: V::spin_from(&start.omega[spin * i..spin * (i + 1)]) });
+        }
+        e.disks = disks;
+        for (i, d) in e.disks.iter().enumerate() {
+            e.grid.insert(i, cell_at(&e.grid, d.pos));
+        }
+        for i in 0..e.n {
+            e.predict_all(i, NO_PARTNER as usize);
+        }
+        e.schedule_global();
+        if let Err(err) = e.check() {
+            return refuse(format!("the state breaks an invariant of this box: {err}"));
+        }
         Ok(e)
     }
 
@@ -320,13 +427,32 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             law: cfg.lid_law,
             rough: rough(cfg.lid_tangential_restitution),
         };
-        let walls = if periodic { [None, None] } else { [Some(piston_wall), Some(lid_wall)] };
+        let mut walls = [None; 6];
+        if !periodic {
+            (walls[WallId::Piston as usize], walls[WallId::Lid as usize]) = (Some(piston_wall), Some(lid_wall));
+        }
+        let mut side_axes = Vec::new();
+        let side_law = cfg.side_law.unwrap_or(cfg.pair_law);
+        for (k, side, extent) in [(0, cfg.boundary_x, cfg.width), (1, cfg.boundary_y, cfg.depth)] {
+            if side == BoundarySide::Walls && k < V::DIM - 1 {
+                side_axes.push((k, extent));
+                let (lo, hi) = WallId::sides(k);
+                for (id, sign) in [(lo, 1.0), (hi, -1.0)] {
+                    let mut normal = V::ZERO;
+                    *normal.axis_mut(k) = sign;
+                    let rough = rough(cfg.side_tangential_restitution);
+                    walls[id as usize] = Some(Wall { id, normal, motion: Motion::Fixed, law: side_law, rough });
+                }
+            }
+        }
+        let (closed_x, closed_y) = (cfg.boundary_x == BoundarySide::Walls, cfg.boundary_y == BoundarySide::Walls);
         let all_pairs = cfg.neighbours == Neighbours::AllPairs;
         // The twin is a grid of one cell: every disk is every disk's candidate, and the only
         // "cell crossings" are through the periodic faces, where the disk is predicted again.
         let cell = if all_pairs { cfg.width.max(span) * 2.0 } else { cfg.diameter };
         let depth = three_d.then_some(cfg.depth);
-        let grid = CellGrid::with_sides(cfg.width, depth, z_min, span, [cell, cell, cell * cell_stretch_z(&cfg, span)], periodic, n);
+        let grid = CellGrid::with_sides(cfg.width, depth, z_min, span, [cell, cell, cell * cell_stretch_z(&cfg, span)], periodic, n)
+            .with_closed_sides(closed_x, closed_y);
         let cross_section = if three_d { cfg.width * cfg.depth } else { cfg.width };
         let end = cfg.warmup_seconds + cfg.measure_seconds;
         let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
@@ -352,20 +478,22 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             mass: cfg.mass,
             gravity: cfg.gravity,
             width: cfg.width,
-            half_width: 0.5 * cfg.width,
+            // A closed axis has no periodic images: its minimum image is the separation itself.
+            half_width: if closed_x { f64::INFINITY } else { 0.5 * cfg.width },
             depth: if three_d { cfg.depth } else { 0.0 },
-            half_depth: if three_d { 0.5 * cfg.depth } else { 0.0 },
+            half_depth: if !three_d || closed_y { f64::INFINITY } else { 0.5 * cfg.depth },
             cross_section,
-            narrow_x: grid.nx < 4,
-            narrow_y: three_d && grid.ny < 4,
+            narrow_x: !closed_x && grid.nx < 4,
+            narrow_y: three_d && !closed_y && grid.ny < 4,
             narrow_z: periodic && grid.nz < 4,
-            skip_partner: !all_pairs && grid.nx >= 4 && (!three_d || grid.ny >= 4) && (!periodic || grid.nz >= 4),
+            skip_partner: !all_pairs && (closed_x || grid.nx >= 4) && (!three_d || closed_y || grid.ny >= 4) && (!periodic || grid.nz >= 4),
             period_z,
             lid_contact: (!periodic).then_some(cfg.height - radius),
             bottom,
             pair_law: cfg.pair_law,
             pair_rough: rough(cfg.pair_tangential_restitution),
             walls,
+            side_axes,
             contact_time: cfg.contact_time,
             disks: vec![Disk::default(); n],
             stamp: vec![0; n],
@@ -529,6 +657,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             match s.wall {
                 WallEvent::Lid => EventKind::WallCollision { i, wall: WallId::Lid },
                 WallEvent::Piston => EventKind::WallCollision { i, wall: WallId::Piston },
+                WallEvent::Side(wall) => EventKind::WallCollision { i, wall },
                 WallEvent::PistonSearch | WallEvent::None => EventKind::PistonSearch { i },
             }
         } else {
