@@ -7,7 +7,7 @@
 //!
 //!     cargo run --release --example bench_case -- CONFIG.json WARMUP_SECONDS COLLISIONS
 use std::time::Instant;
-use vibrobox_core::{Engine, EngineConfig};
+use vibrobox_core::{Engine, EngineConfig, TournamentTree, Vec3, Vector};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -19,7 +19,16 @@ fn main() {
     let cfg = EngineConfig::from_json(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
     let warmup: f64 = warmup.parse().expect("WARMUP_SECONDS is a number");
     let budget: u64 = budget.parse().expect("COLLISIONS is a whole number");
-    let mut e = Engine::new(cfg).expect("a valid config");
+    if cfg.dimensions == 3 {
+        run::<Vec3>(cfg, warmup, budget);
+    } else {
+        run::<vibrobox_core::vec2::Vec2>(cfg, warmup, budget);
+    }
+}
+
+/// The timed run, on the engine of the config's dimension.
+fn run<V: Vector>(cfg: EngineConfig, warmup: f64, budget: u64) {
+    let mut e = Engine::<TournamentTree, V>::with_calendar(cfg).expect("a valid config");
     while !e.advance(warmup, 1_000_000).expect("no stall while warming up") {}
     let (c0, t0) = (e.counters(), e.time());
     let (w, cpu0) = (Instant::now(), cpu_seconds());
