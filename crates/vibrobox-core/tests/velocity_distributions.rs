@@ -49,14 +49,12 @@ fn col<'a>(t: &'a FieldTable, name: &str) -> &'a [f64] {
     t.column(name).unwrap_or_else(|| panic!("no column {name}"))
 }
 
-#[test]
-fn an_elastic_gas_has_the_microcanonical_maxwellian() {
-    let e = gas_run();
-    let s = e.summary();
-    let (d, n) = (2.0, 400.0);
+/// The summary's kurtosis of each named component is 3D/(D + 2) and its a₂ is −2/(D + 2),
+/// D = d(N − 1), each within three of its own errors (module doc).
+fn check_microcanonical(s: &std::collections::BTreeMap<String, f64>, d: f64, n: f64, components: &[&str]) {
     let dof = d * (n - 1.0);
     let kurtosis = 3.0 * dof / (dof + 2.0);
-    for k in ["kurtosis_vx", "kurtosis_vz"] {
+    for &k in components {
         let (v, err) = (s[k], s[&format!("{k}_err")]);
         eprintln!("{k} = {v} ± {err} (reference {kurtosis})");
         assert!(err > 0.0 && (v - kurtosis).abs() < 3.0 * err, "{k} = {v} ± {err}, reference {kurtosis}");
@@ -65,6 +63,13 @@ fn an_elastic_gas_has_the_microcanonical_maxwellian() {
     let (v, err) = (s["sonine_a2"], s["sonine_a2_err"]);
     eprintln!("a2 = {v} ± {err} (reference {a2})");
     assert!(err > 0.0 && (v - a2).abs() < 3.0 * err, "a2 = {v} ± {err}, reference {a2}");
+}
+
+#[test]
+fn an_elastic_gas_has_the_microcanonical_maxwellian() {
+    let e = gas_run();
+    let s = e.summary();
+    check_microcanonical(&s, 2.0, 400.0, &["kurtosis_vx", "kurtosis_vz"]);
     assert!(!s.contains_key("kurtosis_vy"));
     // Every histogram, of the box and of each of the 4 bands, integrates to one (to 1e-12):
     // nothing fell outside the bins (8 spreads wide).
@@ -239,17 +244,7 @@ fn an_elastic_gas_of_spheres_has_the_microcanonical_maxwellian() {
     let mut e = vibrobox_core::Engine3d::new_3d(cfg.clone()).unwrap();
     e.run().unwrap();
     let s = e.summary();
-    let dof = 3.0 * (400.0 - 1.0);
-    let kurtosis = 3.0 * dof / (dof + 2.0);
-    for k in ["kurtosis_vx", "kurtosis_vy", "kurtosis_vz"] {
-        let (v, err) = (s[k], s[&format!("{k}_err")]);
-        eprintln!("{k} = {v} ± {err} (reference {kurtosis})");
-        assert!(err > 0.0 && (v - kurtosis).abs() < 3.0 * err, "{k} = {v} ± {err}, reference {kurtosis}");
-    }
-    let a2 = -2.0 / (dof + 2.0);
-    let (v, err) = (s["sonine_a2"], s["sonine_a2_err"]);
-    eprintln!("a2 = {v} ± {err} (reference {a2})");
-    assert!(err > 0.0 && (v - a2).abs() < 3.0 * err, "a2 = {v} ± {err}, reference {a2}");
+    check_microcanonical(&s, 3.0, 400.0, &["kurtosis_vx", "kurtosis_vy", "kurtosis_vz"]);
     let t = e.velocity_table().unwrap();
     for band in -1..4 {
         for c in ["vx", "vy", "vz", "speed"] {
