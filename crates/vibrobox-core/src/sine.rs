@@ -68,7 +68,9 @@
 //!   next search at h(s) ≈ −ε, where h_b is −ε/2 again, not its start, so its next contact is
 //!   at −ε too, not deeper, however many contacts follow. So a disk never lies deeper than the
 //!   floor of the stepping, 1.5 ε, below the surface, without being moved: an engine need not
-//!   put it back onto the surface (which would press it into a disk resting on it).
+//!   put it back onto the surface (which would press it into a disk resting on it). Only
+//!   rounding can take a disk bounced at −ε a hair deeper, at each of the ever closer contacts
+//!   of an inelastic collapse (no TC model); an engine may raise such a disk back to −ε.
 //!
 //! ε = [`SKIN`] = 1e-12 m: far above the rounding of h (a few 1e-18 m for lengths of cm, still
 //! < 1e-15 m for lengths of metres) and far below any length the model resolves.

@@ -2,11 +2,13 @@
 //! [`ImpactRecord`]; they never write into the measurement's sums themselves.
 
 use super::state::pair_mut;
-use super::WallId;
 use super::{Bottom, Engine, EventKind, NO_PARTNER};
+use super::{Motion, WallId};
 use crate::calendar::Calendar;
 use crate::collision::{collide_disks, collide_wall, Roughness};
+use crate::drive::Drive;
 use crate::observe::{kinetic, Contact, ImpactRecord};
+use crate::sine::SKIN;
 use crate::vector::Vector;
 
 impl<C: Calendar, V: Vector> Engine<C, V> {
@@ -56,12 +58,13 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     /// Disk i against any wall, in the wall's frame: the law sees the approach speed relative
     /// to the wall, the impulse is along the wall's normal.
     ///
-    /// The sine's predictor may report a contact up to its skin below the surface (a disk
-    /// resting on it is reported once it has sunk half the skin, `sine` module doc); the disk
-    /// is bounced where it is, never moved: its depth stays bounded by the predictor itself,
-    /// and moving it up would press it into a disk resting on it. At contact and separating
-    /// after the bounce, it is not a new collision (the predictor skips a gap within the skin
-    /// that opens).
+    /// The sine's predictor reports a disk resting on the surface once it has sunk half its
+    /// skin, and stops that sinking one skin below the surface (`sine` module doc); the disk
+    /// is bounced where it is, except that a disk found deeper than one skin (by rounding, in an
+    /// inelastic collapse without the TC model, where successive contacts come ever closer) is
+    /// raised to one skin, so that depth cannot creep. Moving it further up would press it into
+    /// a disk resting on it. At contact and separating after the bounce, it is not a new
+    /// collision (the predictor skips a gap within the skin that opens).
     pub(super) fn on_wall_collision(&mut self, i: usize, id: WallId) {
         let t = self.now;
         self.rebase(i, t);
@@ -72,6 +75,12 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let (r, rough) = if elastic { (1.0, Roughness::SMOOTH) } else { (wall.law.coefficient(approach), wall.rough) };
         let d = &mut self.disks[i];
         if let Some(imp) = collide_wall(&mut d.vel, &mut d.omega, wall.normal, wall_speed, r, rough, self.radius) {
+            if let Motion::Piston(Drive::Sine(p)) = wall.motion {
+                let deepest = p.height(t) + self.radius - SKIN;
+                if d.pos.z() < deepest {
+                    *d.pos.axis_mut(V::DIM - 1) = deepest;
+                }
+            }
             self.stamp[i] += 1;
             self.last_collision[i] = t;
             let m = self.mass;
