@@ -285,14 +285,15 @@ def load_run(run_dir: str | Path, *, snapshots: bool = True) -> Result:
 def _final_state(path: Path, cfg: Config) -> dict[str, Any]:
     """final_state.parquet as the snapshot dict it was written from (checked: columns, types,
     the config's dimension and number of particles)."""
-    from vibrobox.io.state import read_state
+    from vibrobox.io.state import read_state, state_time
 
-    state = read_state(path, sha256=None, dimensions=cfg.resolved.dimensions)
+    state: dict[str, Any] = dict(read_state(path, sha256=None, dimensions=cfg.resolved.dimensions))
     if len(state["x"]) != cfg.resolved.particles:
         raise ValueError(f"{len(state['x'])} particles, the config has "
                          f"{cfg.resolved.particles}")
     if cfg.resolved.dimensions == 3:
         state["omega"] = state["omega"].reshape(-1, 3)
+    state["time"] = state_time(path)
     return state
 
 

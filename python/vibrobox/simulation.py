@@ -126,7 +126,8 @@ class Simulation:
                 from vibrobox.io.state import read_state
 
                 state = read_state(Path(r.initial_from), sha256=r.initial_from_sha256,
-                                   dimensions=r.dimensions)
+                                   dimensions=r.dimensions,
+                                   checkpoint=lambda p: Simulation.from_checkpoint(p).snapshot())
                 self._engine = self._core.Engine.from_state(self.config.engine_json(), state)
         self._wall_seconds = 0.0
         self._chunk_events = _FIRST_CHUNK_EVENTS

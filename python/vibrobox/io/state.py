@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -91,9 +91,13 @@ def sha256_of(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def read_state(path: Path, *, sha256: str | None, dimensions: int) -> dict[str, np.ndarray]:
+def read_state(path: Path, *, sha256: str | None, dimensions: int,
+               checkpoint: Callable[[Path], Mapping[str, Any]] | None = None
+               ) -> dict[str, np.ndarray]:
     """The starting state in a state file or checkpoint, as the engine's ``from_state`` takes
-    it (1-D float arrays; 3D ``omega`` flattened).
+    it (1-D float arrays; 3D ``omega`` flattened). ``checkpoint`` reads a checkpoint's current
+    snapshot (the simulation's own reader, which verifies it); without it a checkpoint is
+    refused.
 
     Raises:
         ConfigError: naming ``initial.from`` (or ``initial.from_sha256``): the file changed
@@ -105,17 +109,27 @@ def read_state(path: Path, *, sha256: str | None, dimensions: int) -> dict[str, 
                           "(its SHA-256 differs); the starting state would not be the one "
                           "recorded", [("initial.from_sha256", f"{path} changed")])
     if path.suffix == ".vbx":
-        return _from_checkpoint(data, path, dimensions)
+        if checkpoint is None:
+            raise ConfigError(f"{_KEY}: {path} is a checkpoint, not a state file",
+                              [(_KEY, f"{path}: not a state file")])
+        return _from_checkpoint(checkpoint, path, dimensions)
     return _from_parquet(path, dimensions)
 
 
-def _from_checkpoint(data: bytes, path: Path, dimensions: int) -> dict[str, np.ndarray]:
-    from vibrobox.errors import EngineError
-    from vibrobox.simulation import Simulation
+def state_time(path: Path) -> float:
+    """The simulated time a state file was written at (NaN if it does not say)."""
+    import pyarrow.parquet as pq
 
-    del data  # read again, and verified, by the checkpoint's own reader
+    meta = (pq.read_schema(path).metadata or {}).get(_META, b"{}")
+    return float(json.loads(meta or b"{}").get("time", float("nan")))
+
+
+def _from_checkpoint(read: Callable[[Path], Mapping[str, Any]], path: Path,
+                     dimensions: int) -> dict[str, np.ndarray]:
+    from vibrobox.errors import EngineError
+
     try:
-        snap = Simulation.from_checkpoint(path).snapshot()
+        snap = read(path)
     except EngineError as exc:  # CheckpointError among them: damaged, another version
         raise ConfigError(f"{_KEY}: the checkpoint {path} cannot start a run: {exc}",
                           [(_KEY, str(exc))]) from exc

@@ -34,7 +34,8 @@ def _weight_per_area(rows: pd.DataFrame) -> pd.Series:
 
 def tables(ctx: Context) -> Derived:
     """``dim3-maxima`` (the maximum of P(n) over n ≤ 3 per f; ``dim3-maxima-n4`` over n ≤ 4),
-    ``dim3-exponents`` (θ of P, ΔI, N_c, T per n), ``dim3-box`` (the larger box against the smaller at the same n and f)."""
+    ``dim3-exponents`` (θ of P, ΔI, N_c, T per n), ``dim3-box`` (the larger box against the
+    smaller at the same n and f)."""
     main, box = ctx.tables["dim3-rv"], ctx.tables["dim3-box"]
     both = done(box).merge(done(main), on=["system.layers", "piston.frequency"],
                            suffixes=("_big", "")).copy()
