@@ -4,6 +4,7 @@ message, and the options that say where sweep points run."""
 from __future__ import annotations
 
 import inspect
+from enum import Enum
 from typing import Annotated, Any
 
 import typer
@@ -15,8 +16,8 @@ from vibrobox._compat import tomllib
 from vibrobox.errors import ConfigError
 
 __all__ = ["ERR", "EXIT_ENGINE", "EXIT_INTERRUPTED", "EXIT_USAGE", "OUT", "Command", "Group",
-           "SchedulerOption", "SetOption", "WorkersOption", "fail", "hms", "overrides",
-           "parse_set", "unwrap"]
+           "ExecutorOption", "SchedulerOption", "SetOption", "WorkersOption",
+           "WritePointsOption", "fail", "hms", "overrides", "parse_set", "unwrap"]
 
 EXIT_ENGINE = 1
 EXIT_USAGE = 2
@@ -76,13 +77,50 @@ SetOption = Annotated[
 SchedulerOption = Annotated[
     str | None,
     typer.Option("--scheduler", help="Address of a running dask scheduler (tcp://host:port) or "
-                                     "its scheduler file; default: a LocalCluster on this "
-                                     "machine.", show_default=False),
+                                     "its scheduler file: the points run on its cluster; "
+                                     "default: this machine.", show_default=False),
 ]
 WorkersOption = Annotated[
     int | None,
-    typer.Option("--workers", "-w", min=1, help="LocalCluster worker processes (default: one "
-                                                "per core).", show_default=False),
+    typer.Option("--workers", "-w", min=1, help="Worker processes of the process pool or the "
+                                                "LocalCluster (default: one per core).",
+                 show_default=False),
+]
+
+
+class Executor(str, Enum):
+    """The executors of ``vibrobox sweep`` (:mod:`vibrobox.sweep.executor`)."""
+
+    auto = "auto"
+    inline = "inline"
+    processes = "processes"
+    dask = "dask"
+
+
+class WritePoints(str, Enum):
+    """Who writes a sweep point's directory."""
+
+    auto = "auto"
+    worker = "worker"
+    client = "client"
+
+
+ExecutorOption = Annotated[
+    Executor,
+    typer.Option("--executor", "-e", help="Where the points run: inline (in this process, one "
+                                          "after another), processes (a pool of worker "
+                                          "processes on this machine), dask (a LocalCluster, "
+                                          "or the --scheduler's cluster), auto (inline for one "
+                                          "point or a tiny sweep, dask with --scheduler, else "
+                                          "processes).", case_sensitive=False),
+]
+WritePointsOption = Annotated[
+    WritePoints,
+    typer.Option("--write-points", help="Who writes each point's directory: worker (the "
+                                        "worker that ran it), client (the results travel back "
+                                        "to this process: dask workers without a shared file "
+                                        "system), auto (worker, unless the dask workers do "
+                                        "not see DIR).", case_sensitive=False),
 ]
 
 

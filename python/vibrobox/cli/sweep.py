@@ -1,4 +1,5 @@
-"""``vibrobox sweep``: a parameter sweep on dask.distributed."""
+"""``vibrobox sweep``: a parameter sweep, in this process, on a pool of worker processes or on
+dask.distributed."""
 
 from __future__ import annotations
 
@@ -16,8 +17,12 @@ from vibrobox.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_USAGE,
     OUT,
+    Executor,
+    ExecutorOption,
     SchedulerOption,
     WorkersOption,
+    WritePoints,
+    WritePointsOption,
     fail,
 )
 from vibrobox.cli.progress import sweep_progress
@@ -27,10 +32,14 @@ __all__ = ["sweep"]
 
 
 def _continue_command(sweep_file: Path, out: Path, scheduler: str | None, workers: int | None,
-                      quiet: bool) -> str:
+                      quiet: bool, executor: str = "auto", write_points: str = "auto") -> str:
     """The command that continues an interrupted sweep (``--force`` is not needed again: the
     directory now holds this sweep)."""
     words = ["vibrobox", "sweep", str(sweep_file), "--out", str(out)]
+    if executor != "auto":
+        words += ["--executor", executor]
+    if write_points != "auto":
+        words += ["--write-points", write_points]
     if scheduler:
         words += ["--scheduler", scheduler]
     if workers:
@@ -50,8 +59,10 @@ def sweep(
         Path, typer.Option("--out", "-o", help="Sweep directory (created; reused on a rerun "
                                                "of the same sweep or a grown one).")
     ] = ...,  # type: ignore[assignment]
+    executor: ExecutorOption = Executor.auto,
     scheduler: SchedulerOption = None,
     workers: WorkersOption = None,
+    write_points: WritePointsOption = WritePoints.auto,
     force: Annotated[
         bool, typer.Option("--force", help="Run even if DIR holds another sweep or other "
                                            "files: its sweep.toml and results tables are "
@@ -63,10 +74,11 @@ def sweep(
     ] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")] = False,
 ) -> None:
-    """Run a parameter sweep on dask.distributed: one directory per point under DIR/points,
-    then DIR/results.parquet and DIR/results.csv. A rerun skips the finished points and runs
-    the failed, damaged and missing ones. Ctrl-C stops it and prints the command that
-    continues it."""
+    """Run a parameter sweep: one directory per point under DIR/points, then
+    DIR/results.parquet and DIR/results.csv. The points run in this process, on a pool of
+    worker processes or on dask.distributed (--executor). A rerun skips the finished points
+    and runs the failed, damaged and missing ones. Ctrl-C (or SIGTERM) stops it and prints the
+    command that continues it."""
     from vibrobox import sweep as sw
 
     try:
@@ -89,11 +101,16 @@ def sweep(
                           sw.point_status(out / sw.POINTS, p.id))
         OUT.print(table)
         return
-    again = _continue_command(sweep_file, out, scheduler, workers, quiet)
+    if scheduler and executor not in (Executor.auto, Executor.dask):
+        raise fail(f"--scheduler {scheduler} needs --executor dask (or auto), not "
+                   f"{executor.value}", EXIT_USAGE)
+    again = _continue_command(sweep_file, out, scheduler, workers, quiet, executor.value,
+                              write_points.value)
     try:
         with sweep_progress(quiet, spec.name) as progress:
-            report, _ = sw.run_sweep(spec, out, scheduler=scheduler, workers=workers,
-                                     progress=progress, force=force, log=_say)
+            report, _ = sw.run_sweep(spec, out, executor=executor.value, scheduler=scheduler,
+                                     workers=workers, progress=progress, force=force, log=_say,
+                                     write_points=write_points.value)
     except (OutputExistsError, NotADirectoryError) as exc:
         raise fail(str(exc), EXIT_USAGE) from None
     except OSError as exc:

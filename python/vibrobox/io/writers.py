@@ -58,6 +58,7 @@ __all__ = [
     "json_text",
     "jsonable",
     "observer_files",
+    "write_files",
     "write_json",
     "write_result",
     "write_result_or_fallback",
@@ -206,10 +207,14 @@ def write_summary(path: Path, summary: Mapping[str, Any]) -> None:
     write_json(path, summary)
 
 
-def _write_files(result: Result, out: Path) -> None:
+def write_files(result: Result, out: Path) -> None:
+    """Write the files of ``result`` into ``out``, a new directory that is renamed into place
+    once complete (:func:`vibrobox.io.atomic.replace_dir`, which fsyncs every file first): so
+    each file is written plainly, not atomically on its own, which would cost two more fsyncs
+    a file."""
     cfg = result.config
-    write_text(out / "config.toml", cfg.to_toml())
-    write_summary(out / "summary.json", result.summary)
+    (out / "config.toml").write_text(cfg.to_toml(), encoding="utf-8")
+    (out / "summary.json").write_text(json_text(result.summary), encoding="utf-8")
     result.timeseries.to_parquet(out / "timeseries.parquet", index=False)
     result.profiles.to_parquet(out / "profiles.parquet", index=False)
     result.profiles_phase.to_parquet(out / "profiles_phase.parquet", index=False)
@@ -239,7 +244,7 @@ def write_result(result: Result, out_dir: str | Path, *, force: bool = False,
     out = check_output_dir(out_dir, force=force)
     tmp = temp_dir(out)
     try:
-        _write_files(result, tmp)
+        write_files(result, tmp)
         for extra in carry:
             _carry(Path(extra), tmp)
         _move_into_place(tmp, out, force=force)

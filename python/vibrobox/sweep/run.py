@@ -1,30 +1,28 @@
-"""Running sweep points on dask.distributed.
+"""Running sweep points: :func:`run_points` and :func:`run_sweep`.
 
-:func:`run_points` submits the points that are not finished to a dask cluster (a LocalCluster
-of one worker process per core by default, or an existing scheduler), longest first. Workers
-only compute: each task builds the config, runs it, and sends the :class:`~vibrobox.result.Result`
-back (or the error, as data); the client writes the point directories
-(:mod:`vibrobox.sweep.store`), so the workers need no shared file system. A point that raises
-(or whose worker dies) is tried once more, then recorded as failed; the sweep goes on. A rerun
-skips finished points (those whose files verify, :mod:`vibrobox.sweep.store`) and runs the
-failed, damaged and missing ones again.
+:func:`run_points` gives the points that are not finished to an executor
+(:mod:`vibrobox.sweep.executor`: in this process, a pool of worker processes, or dask),
+longest first. Each worker runs its point, writes the point's directory and sends back only
+its small state (:mod:`vibrobox.sweep.task`), which the client checks against the directory
+and keeps for the table; so the client's memory grows with the table, not with the runs. A
+point that raises (or whose worker dies) is tried once more, then recorded as failed (the
+client writes its directory: config, statepoint, error); the sweep goes on. A rerun skips
+finished points (those whose files verify, :mod:`vibrobox.sweep.store`) and runs the failed,
+damaged and missing ones again.
 
-Ctrl-C (SIGINT) does not raise inside dask or inside a half-written point: while a sweep runs
-it only sets a flag, which the sweep checks between events (every ``poll_seconds`` at most);
-the sweep then cancels the points not finished, closes the cluster it started (dask's loggers
-silenced), writes the table, and returns with ``interrupted = True``."""
+Ctrl-C (SIGINT) and SIGTERM do not raise inside a worker or inside a half-written point: while
+a sweep runs they only set a flag, which the sweep checks between events (every
+``poll_seconds`` at most); the sweep then cancels the points not finished, stops the workers it
+started, writes the table, and returns with ``interrupted = True``."""
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import logging
-import os
+import platform
 import signal
-import socket
 import threading
 import time
-import traceback
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,40 +30,26 @@ from typing import Any
 
 from vibrobox.config import Config
 from vibrobox.io.atomic import write_text
-from vibrobox.sweep.cluster import open_client, quiet_dask
+from vibrobox.sweep.cluster import open_client
+from vibrobox.sweep.executor import WRITE_POINTS, Executor, choose, open_executor
 from vibrobox.sweep.outdir import check_sweep_dir
 from vibrobox.sweep.spec import SweepPoint, SweepSpec
-from vibrobox.sweep.store import POINTS, SWEEP_FILE, PointState, point_state, write_point
+from vibrobox.sweep.store import (
+    POINTS,
+    SWEEP_FILE,
+    PointState,
+    check_written,
+    point_state,
+    remove_temporaries,
+    write_point_files,
+)
 from vibrobox.sweep.table import collect, write_table
+from vibrobox.sweep.task import Outcome, PointTask
 
 __all__ = ["MAX_ATTEMPTS", "LogHook", "ProgressHook", "SweepProgress", "SweepReport",
            "estimated_cost", "open_client", "run_points", "run_sweep"]
 
 _log = logging.getLogger("vibrobox.sweep")
-
-
-def _run_point(config: dict[str, Any]) -> dict[str, Any]:
-    """The task a worker runs: build the config, run it, send back the Result (or the error).
-
-    Errors are caught here and returned as data so that they reach the client whatever their
-    class (an exception that cannot be unpickled would be lost).
-    """
-    from vibrobox.simulation import Simulation
-
-    wall0, cpu0 = time.perf_counter(), time.process_time()
-    worker = f"{socket.gethostname()}:{os.getpid()}"
-    try:
-        result = Simulation(Config.from_dict(config)).run()
-        error = None
-    except BaseException as exc:
-        if isinstance(exc, KeyboardInterrupt):
-            raise
-        result = None
-        error = {"type": type(exc).__name__, "message": str(exc),
-                 "traceback": traceback.format_exc()}
-    return {"result": result, "error": error, "worker": worker,
-            "cpu_seconds": time.process_time() - cpu0,
-            "task_seconds": time.perf_counter() - wall0}
 
 
 def estimated_cost(cfg: Config) -> float:
@@ -121,7 +105,9 @@ class SweepReport:
         wall_seconds: wall time of the call.
         cpu_seconds: CPU time of the tasks run by this call, summed over workers.
         errors: point id -> error message, for the points that failed in this call.
-        interrupted: True when Ctrl-C stopped the call.
+        interrupted: True when Ctrl-C (SIGINT) or SIGTERM stopped the call.
+        executor: the executor the points ran on (``auto`` resolved), or empty when nothing
+            needed to run.
         states: point id -> :class:`~vibrobox.sweep.store.PointState` at the end of the call,
             for the points it checked or wrote.
     """
@@ -136,6 +122,7 @@ class SweepReport:
     errors: dict[str, str] = field(default_factory=dict)
     damaged_points: dict[str, str] = field(default_factory=dict)
     interrupted: bool = False
+    executor: str = ""
     states: dict[str, PointState] = field(default_factory=dict, repr=False)
 
     @property
@@ -150,7 +137,7 @@ LogHook = Callable[[str], None]
 
 
 class _Interrupt:
-    """Ctrl-C as a flag while a sweep runs (see the module docstring)."""
+    """Ctrl-C and SIGTERM as a flag while a sweep runs (see the module docstring)."""
 
     def __init__(self) -> None:
         self.requested = False
@@ -160,41 +147,37 @@ class _Interrupt:
 
 
 _active: list[_Interrupt] = []
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 @contextlib.contextmanager
 def _interrupt_flag() -> Iterator[_Interrupt]:
-    """The flag SIGINT sets while the block runs (in the main thread; the same flag for nested
-    blocks). Where Python cannot take the signal (another thread) or SIGINT is ignored, the flag
-    is never set and Ctrl-C behaves as it did."""
+    """The flag SIGINT and SIGTERM set while the block runs (in the main thread; the same flag
+    for nested blocks). Where Python cannot take the signals (another thread) or a signal is
+    ignored, the flag is not set by it and the signal behaves as it did."""
     if _active:
         yield _active[-1]
         return
     flag = _Interrupt()
-    previous = None
+    previous: dict[signal.Signals, Any] = {}
     if threading.current_thread() is threading.main_thread():
-        current = signal.getsignal(signal.SIGINT)
-        if current is not signal.SIG_IGN:
-            previous = signal.signal(signal.SIGINT, flag)
+        for signum in _STOP_SIGNALS:
+            if signal.getsignal(signum) is not signal.SIG_IGN:
+                previous[signum] = signal.signal(signum, flag)
     _active.append(flag)
     try:
         yield flag
     finally:
         _active.pop()
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
-def _failure_payload(exc: BaseException) -> dict[str, Any]:
-    return {"result": None, "worker": None, "cpu_seconds": None, "task_seconds": None,
-            "error": {"type": type(exc).__name__, "message": str(exc),
-                      "traceback": "".join(traceback.format_exception(exc))}}
-
-
-def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *, client: Any = None,
-               scheduler: str | None = None, workers: int | None = None,
-               progress: ProgressHook | None = None, poll_seconds: float = 0.5,
-               log: LogHook | None = None) -> SweepReport:
+def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *,
+               executor: str = "auto", client: Any = None, scheduler: str | None = None,
+               workers: int | None = None, progress: ProgressHook | None = None,
+               poll_seconds: float = 0.5, log: LogHook | None = None,
+               write_points: str = "auto") -> SweepReport:
     """Run the points that are not finished under ``points_dir``; skip the finished ones (those
     whose files verify against their manifest). A damaged point is run again, and ``log`` (or,
     without it, the ``vibrobox.sweep`` logger) is told which and why.
@@ -202,17 +185,32 @@ def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *, client: 
     Args:
         points: the points (ids must be distinct).
         points_dir: where the point directories live (``DIR/points`` for a sweep).
-        client: a dask.distributed Client to use; if None one is opened with
-            :func:`open_client` (``scheduler``, ``workers``) and closed at the end.
+        executor: ``"inline"`` (in this process), ``"processes"`` (a pool of ``workers``
+            processes, default one per core), ``"dask"`` (``client``, or one opened with
+            :func:`open_client` from ``scheduler`` and ``workers`` and closed at the end), or
+            ``"auto"`` (see :func:`vibrobox.sweep.executor.choose`).
         progress: called with a :class:`SweepProgress` whenever something changes, and every
             ``poll_seconds`` while points run.
-        log: called with one line for each damaged point found.
+        log: called with one line for each damaged point found (and for what the user should
+            know about where the points are written).
+        write_points: ``"worker"`` (each worker writes its point's directory), ``"client"``
+            (the Result travels back and this process writes it: dask workers without a
+            shared file system) or ``"auto"`` (the workers, unless a dask cluster's workers do
+            not see ``points_dir``).
 
     Returns:
-        a :class:`SweepReport`. Failed points do not raise; Ctrl-C cancels the pending tasks and
-        returns with ``interrupted = True``.
+        a :class:`SweepReport`. Failed points do not raise; Ctrl-C and SIGTERM cancel the
+        pending points and return with ``interrupted = True``.
+
+    Raises:
+        ValueError: an unknown ``executor`` or ``write_points``, or a scheduler or client with
+            an executor other than dask.
     """
     say = log or _log.warning
+    if write_points not in WRITE_POINTS:
+        raise ValueError(f"write_points = {write_points!r}: must be one of "
+                         f"{', '.join(WRITE_POINTS)}")
+    choose(executor, points=len(points), cost=0.0, scheduler=scheduler, client=client)
     points_dir = Path(points_dir)
     points_dir.mkdir(parents=True, exist_ok=True)
     state = SweepProgress(total=len(points))
@@ -236,20 +234,28 @@ def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *, client: 
             todo.append(point)
         report.skipped = state.skipped
         state.damaged = report.damaged
-        state.cost_total = sum(estimated_cost(p.config) for p in todo)
+        costs = {p.id: estimated_cost(p.config) for p in todo}
+        state.cost_total = sum(costs.values())
+        name = choose(executor, points=len(todo), cost=state.cost_total, scheduler=scheduler,
+                      client=client)
         if progress:
             progress(state)
         if not todo:
             return report
-        with quiet_dask() as quiet, contextlib.ExitStack() as stack:
-            if client is None:
-                client = stack.enter_context(open_client(scheduler, workers))
+        report.executor = name
+        with open_executor(name, points_dir=points_dir, client=client, scheduler=scheduler,
+                           workers=workers, stop=lambda: interrupt.requested,
+                           write_points=write_points, log=log, points=len(todo)) as ex:
             if not interrupt.requested:
-                _execute(todo, points_dir, client, state, report, progress, poll_seconds,
-                         interrupt)
+                _Sweep(ex, todo, costs, points_dir, state, report, progress).run(
+                    poll_seconds, interrupt)
             if interrupt.requested:
                 report.interrupted = True
-                quiet.activate()  # for the cancelling and the closing of the cluster
+                in_flight = ex.in_flight()
+                ex.stop()
+        if report.interrupted and ex.stops_workers:
+            # A worker ended in the middle of writing a point leaves its temporary directory.
+            remove_temporaries(points_dir, in_flight)
         report.wall_seconds = time.perf_counter() - wall0
     return report
 
@@ -258,91 +264,104 @@ def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *, client: 
 MAX_ATTEMPTS = 2
 
 
-def _execute(todo: Sequence[SweepPoint], points_dir: Path, client: Any, state: SweepProgress,
-             report: SweepReport, progress: ProgressHook | None, poll_seconds: float,
-             interrupt: _Interrupt) -> None:
-    from distributed import wait
+class _Sweep:
+    """One call's points through an executor: submit, collect outcomes, retry, record."""
 
-    # Longest first, so that one long point does not finish alone at the end.
-    order = sorted(todo, key=lambda p: -estimated_cost(p.config))
-    futures = {}
-    attempts: dict[str, int] = {}
+    def __init__(self, ex: Executor, todo: Sequence[SweepPoint], costs: dict[str, float],
+                 points_dir: Path, state: SweepProgress, report: SweepReport,
+                 progress: ProgressHook | None) -> None:
+        self.ex, self.points_dir = ex, points_dir
+        self.state, self.report, self.progress = state, report, progress
+        self.costs = costs
+        self.by_id = {p.id: p for p in todo}
+        # Longest first, so that one long point does not finish alone at the end.
+        self.order = sorted(todo, key=lambda p: -costs[p.id])
+        self.host = platform.node()
+        self.attempts: dict[str, int] = {}
+        ex.on_change = self._show
 
-    def submit(point: SweepPoint, priority: int) -> None:
-        attempts[point.id] = attempts.get(point.id, 0) + 1
-        suffix = "" if attempts[point.id] == 1 else f"-attempt{attempts[point.id]}"
-        fut = client.submit(_run_point, point.config.to_dict(), key=f"vibrobox-{point.id}{suffix}",
-                            pure=False, priority=priority, retries=0)
-        futures[fut] = point
-        pending.add(fut)
+    def _task(self, point: SweepPoint, attempt: int) -> PointTask:
+        self.attempts[point.id] = attempt
+        return PointTask(id=point.id, config=point.config.to_dict(),
+                         statepoint=point.statepoint, attempt=attempt,
+                         points_dir=str(self.points_dir) if self.ex.writes_on_worker else None,
+                         client_host=self.host)
 
-    pending: set = set()
-    for rank, point in enumerate(order):
-        submit(point, len(order) - rank)
-    state.started = time.perf_counter()
-    try:
-        while pending and not interrupt.requested:
-            try:
-                finished, pending = wait(pending, timeout=poll_seconds,
-                                         return_when="FIRST_COMPLETED")
-            except (TimeoutError, asyncio.TimeoutError):
-                finished = set()
-            for fut in finished:
-                point = futures[fut]
-                if fut.status == "finished":
-                    payload = fut.result()
-                else:
-                    try:
-                        payload = _failure_payload(fut.exception())
-                    except BaseException as exc:  # noqa: BLE001 - cancelled, lost, ...
-                        payload = _failure_payload(exc)
-                if payload.get("error") and attempts[point.id] < MAX_ATTEMPTS:
-                    # A point is recorded as failed only when it fails twice: the first failure
-                    # may be the machine's (a worker lost, memory), not the point's.
-                    fut.release()
-                    submit(point, len(order))
-                    continue
-                payload = {**payload, "attempts": attempts[point.id]}
-                status = write_point(points_dir, point, payload)
-                report.states[point.id] = point_state(points_dir, point.id)
-                if payload.get("cpu_seconds"):
-                    report.cpu_seconds += float(payload["cpu_seconds"])
-                state.cost_done += estimated_cost(point.config)
-                if status == "done":
-                    state.done += 1
-                    report.done += 1
-                else:
-                    state.failed += 1
-                    report.failed += 1
-                    err = payload.get("error") or {}
-                    report.errors[point.id] = f"{err.get('type')}: {err.get('message')}"
-                fut.release()
-            state.running = _running(client, {f.key for f in pending})
-            if progress:
-                progress(state)
-    except KeyboardInterrupt:
-        # SIGINT as an exception: the flag could not be installed (not the main thread).
-        interrupt.requested = True
-    finally:
-        state.running = 0
-    if interrupt.requested and pending:
-        with contextlib.suppress(Exception):
-            client.cancel(list(pending))
+    def _show(self) -> None:
+        self.state.running = self.ex.running()
+        if self.progress:
+            self.progress(self.state)
+
+    def run(self, poll_seconds: float, interrupt: _Interrupt) -> None:
+        n = len(self.order)
+        for rank, point in enumerate(self.order):
+            self.ex.submit(self._task(point, 1), priority=n - rank)
+        self.state.started = time.perf_counter()
+        try:
+            while self.ex.busy and not interrupt.requested:
+                for outcome in self.ex.wait(poll_seconds):
+                    self._record(outcome, interrupt)
+                self._show()
+        except KeyboardInterrupt:
+            # SIGINT as an exception: the flag could not be installed (not the main thread).
+            interrupt.requested = True
+        finally:
+            self.state.running = 0
+
+    def _record(self, outcome: Outcome, interrupt: _Interrupt) -> None:
+        point = self.by_id[outcome.id]
+        attempt = self.attempts[outcome.id]
+        if outcome.status == "interrupted":
+            if interrupt.requested:
+                return  # not finished; a rerun runs it
+            outcome.status = "error"
+            outcome.error = {"type": "Interrupted", "message": "the worker was stopped (a "
+                             "signal) before the point's end", "traceback": ""}
+        found: PointState | None = None
+        if outcome.status == "done":
+            if outcome.result is not None:
+                info, _ = write_point_files(self.points_dir, point, self._payload(outcome))
+                found = PointState("done", "", info, outcome.summary)
+            else:
+                found = check_written(self.points_dir, point.id, outcome.manifest or {},
+                                      outcome.summary)
+                if found.status != "done":
+                    outcome.status = "error"
+                    outcome.error = {"type": "PointNotWritten", "message": found.reason,
+                                     "traceback": ""}
+        outcome.result = None
+        if outcome.status != "done" and attempt < MAX_ATTEMPTS:
+            # A point is recorded as failed only when it fails twice: the first failure may be
+            # the machine's (a worker lost, memory), not the point's.
+            self.ex.submit(self._task(point, attempt + 1), priority=len(self.order) + 1)
+            return
+        if outcome.status != "done":
+            info, _ = write_point_files(self.points_dir, point, self._payload(outcome))
+            found = PointState("failed", "", info)
+            self.state.failed += 1
+            self.report.failed += 1
+            err = outcome.error or {}
+            self.report.errors[point.id] = f"{err.get('type')}: {err.get('message')}"
+        else:
+            self.state.done += 1
+            self.report.done += 1
+        assert found is not None
+        self.report.states[point.id] = found
+        if outcome.cpu_seconds:
+            self.report.cpu_seconds += float(outcome.cpu_seconds)
+        self.state.cost_done += self.costs[point.id]
+
+    def _payload(self, outcome: Outcome) -> dict[str, Any]:
+        return {"result": outcome.result, "error": outcome.error, "worker": outcome.worker,
+                "cpu_seconds": outcome.cpu_seconds, "task_seconds": outcome.task_seconds,
+                "attempts": self.attempts[outcome.id], "client_host": self.host}
 
 
-def _running(client: Any, keys: set[str]) -> int:
-    """How many of ``keys`` the workers are processing now."""
-    try:
-        processing = client.processing()
-    except Exception:  # noqa: BLE001 - only for the progress display
-        return 0
-    return sum(1 for tasks in processing.values() for key in tasks if key in keys)
-
-
-def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client: Any = None,
-              scheduler: str | None = None, workers: int | None = None,
+def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "auto",
+              client: Any = None, scheduler: str | None = None, workers: int | None = None,
               progress: ProgressHook | None = None, force: bool = False,
-              log: LogHook | None = None) -> tuple[SweepReport, Any]:
+              log: LogHook | None = None, write_points: str = "auto"
+              ) -> tuple[SweepReport, Any]:
     """Run a whole sweep into ``out_dir``: ``sweep.toml`` (the sweep, base inlined),
     ``points/<id>/`` per point, ``results.parquet`` and ``results.csv``.
 
@@ -351,6 +370,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client: Any = None,
     :mod:`vibrobox.sweep.outdir`. With ``force``, a directory holding anything else is taken
     over: its ``sweep.toml`` and results tables are replaced, nothing else is removed, and the
     finished points ``spec`` shares with it are not run again.
+
+    ``executor``, ``client``, ``scheduler``, ``workers``, ``write_points``: where the points
+    run and who writes them, as for :func:`run_points`.
 
     Returns:
         the :class:`SweepReport` and the results DataFrame (as :func:`load_sweep` reads it).
@@ -370,8 +392,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, client: Any = None,
         write_text(out / SWEEP_FILE, spec.to_toml())
         report = SweepReport(total=len(points))
         try:
-            report = run_points(points, out / POINTS, client=client, scheduler=scheduler,
-                                workers=workers, progress=progress, log=log)
+            report = run_points(points, out / POINTS, executor=executor, client=client,
+                                scheduler=scheduler, workers=workers, progress=progress,
+                                log=log, write_points=write_points)
         finally:
             table = collect(points, out / POINTS, report.states)
             write_table(table, out)

@@ -1,15 +1,20 @@
 """The points folder: one directory per point, named by its id, like a signac workspace.
 
-The client writes each point's directory atomically (a temporary name in ``points/``, renamed
-into place when complete), so a directory named by an id is always whole. A finished point holds
-the run's files (:mod:`vibrobox.io.writers`), ``signac_statepoint.json`` and ``point.json``
-(status, timings, error); a failed one its config, its statepoint and the error.
+Each point's directory is written atomically (a temporary name in ``points/``, renamed into
+place when complete), so a directory named by an id is always whole: by the worker that ran the
+point (:mod:`vibrobox.sweep.task`), or by the client when the Result travels back or the point
+failed. A finished point holds the run's files (:mod:`vibrobox.io.writers`),
+``signac_statepoint.json`` and ``point.json`` (status, timings, error); a failed one its config,
+its statepoint and the error.
 
 Every point directory ends with ``manifest.json``, written last: the name, size and sha256 of
 every other file in it. A point counts as done (or failed) only when its files match its
 manifest, the files its status needs are all listed, and its JSON files parse; any other point
 directory is *damaged* (a truncated or changed file, a file or the manifest deleted) and is run
-again, like a missing one."""
+again, like a missing one. A directory a worker wrote is checked by the client as it is
+reported (:func:`check_written`: its manifest is the one the worker sent, every file it lists
+has its size, ``point.json`` says done); the full check with the sha256 of every file is the one
+a rerun makes."""
 
 from __future__ import annotations
 
@@ -18,19 +23,20 @@ import json
 import platform
 import shutil
 import time
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import Any
 
 from vibrobox._version import __version__
 from vibrobox.io.atomic import replace_dir, temp_dir, write_text
-from vibrobox.io.writers import OUTPUT_FILES, json_text, observer_files, write_result
+from vibrobox.io.writers import OUTPUT_FILES, json_text, observer_files, write_files
 from vibrobox.sweep.spec import SweepPoint
 
 __all__ = ["MANIFEST_FILE", "POINTS", "POINT_FILE", "STATEPOINT_FILE", "SWEEP_FILE",
-           "PointState", "point_state", "point_status", "read_json", "verify_point",
-           "write_manifest", "write_point"]
+           "PointState", "check_written", "point_state", "point_status", "read_json",
+           "remove_temporaries", "verify_point", "write_manifest", "write_point",
+           "write_point_files"]
 
 POINTS = "points"
 STATEPOINT_FILE = "signac_statepoint.json"
@@ -62,9 +68,10 @@ def _sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def write_manifest(point_dir: str | Path) -> dict[str, Any]:
-    """Write ``manifest.json`` in ``point_dir`` (atomically): the size and sha256 of every
-    other file under it, by relative path. Call it last, once every other file is written."""
+def write_manifest(point_dir: str | Path, *, atomic: bool = True) -> dict[str, Any]:
+    """Write ``manifest.json`` in ``point_dir`` (atomically, unless ``point_dir`` is a new
+    directory to be renamed into place whole): the size and sha256 of every other file under
+    it, by relative path. Call it last, once every other file is written."""
     point_dir = Path(point_dir)
     files: dict[str, dict[str, Any]] = {}
     for path in sorted(p for p in point_dir.rglob("*") if p.is_file()):
@@ -73,7 +80,10 @@ def write_manifest(point_dir: str | Path) -> dict[str, Any]:
             continue
         files[name] = {"size": path.stat().st_size, "sha256": _sha256(path)}
     manifest = {"format": MANIFEST_FORMAT, "files": files}
-    write_text(point_dir / MANIFEST_FILE, json_text(manifest))
+    if atomic:
+        write_text(point_dir / MANIFEST_FILE, json_text(manifest))
+    else:
+        (point_dir / MANIFEST_FILE).write_text(json_text(manifest), encoding="utf-8")
     return manifest
 
 
@@ -87,11 +97,13 @@ class PointState:
         reason: for a damaged point, what is wrong (e.g. ``summary.json has 12 bytes, the
             manifest says 1480``); else empty.
         info: the point's ``point.json`` (done and failed points), else None.
+        summary: the point's ``summary.json`` (done points), else None.
     """
 
     status: str
     reason: str = ""
     info: dict[str, Any] | None = None
+    summary: dict[str, Any] | None = None
 
 
 def _damaged(reason: str) -> PointState:
@@ -154,9 +166,10 @@ def verify_point(point_dir: str | Path) -> PointState:
     for name in required:
         if name not in files:
             return _damaged(f"{name} is missing from the manifest")
-    if status == "done" and not isinstance(parsed.get("summary.json"), dict):
+    summary = parsed.get("summary.json")
+    if status == "done" and not isinstance(summary, dict):
         return _damaged("summary.json does not hold a table of values")
-    return PointState(status, "", info)
+    return PointState(status, "", info, summary if status == "done" else None)
 
 
 def point_state(points_dir: str | Path, pid: str) -> PointState:
@@ -175,7 +188,21 @@ def point_status(points_dir: str | Path, pid: str) -> str:
 
 def write_point(points_dir: Path, point: SweepPoint, payload: Mapping[str, Any]) -> str:
     """Write a finished task's point directory atomically, its manifest last; returns its
-    status."""
+    status (see :func:`write_point_files`)."""
+    info, _ = write_point_files(points_dir, point, payload)
+    return str(info["status"])
+
+
+def write_point_files(points_dir: Path, point: SweepPoint, payload: Mapping[str, Any]
+                      ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Write a point's directory atomically, its manifest last: the run's files when
+    ``payload["result"]`` holds a complete Result, else (an error, a partial Result) its config
+    as a failed point. ``payload`` also gives ``error``, ``cpu_seconds``, ``task_seconds``,
+    ``worker``, ``attempts`` and ``client_host`` for ``point.json``.
+
+    Returns:
+        the ``point.json`` and the ``manifest.json`` written.
+    """
     tmp = temp_dir(points_dir / point.id)
     try:
         result = payload.get("result")
@@ -184,24 +211,68 @@ def write_point(points_dir: Path, point: SweepPoint, payload: Mapping[str, Any])
             error = {"type": "Interrupted", "message": "the run stopped before its end",
                      "traceback": ""}
         if error is None and result is not None:
-            write_result(result, tmp)
+            write_files(result, tmp)
             status = "done"
         else:
-            write_text(tmp / "config.toml", point.config.to_toml())
+            (tmp / "config.toml").write_text(point.config.to_toml(), encoding="utf-8")
             status = "failed"
-        write_text(tmp / STATEPOINT_FILE, json_text(point.statepoint))
+        # Plain writes: the directory is fsynced whole and renamed into place (replace_dir).
+        (tmp / STATEPOINT_FILE).write_text(json_text(point.statepoint), encoding="utf-8")
         info = {
             "id": point.id, "status": status, "error": error,
             "cpu_seconds": payload.get("cpu_seconds"),
             "task_seconds": payload.get("task_seconds"), "worker": payload.get("worker"),
             "attempts": payload.get("attempts", 1),
             "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "vibrobox_version": __version__, "client_host": platform.node(),
+            "vibrobox_version": __version__,
+            "client_host": payload.get("client_host") or platform.node(),
         }
-        write_text(tmp / POINT_FILE, json_text(info))
-        write_manifest(tmp)
+        (tmp / POINT_FILE).write_text(json_text(info), encoding="utf-8")
+        manifest = write_manifest(tmp, atomic=False)
         replace_dir(tmp, points_dir / point.id)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return status
+    # As read back: JSON turns tuples into lists and non-finite numbers into null.
+    return json.loads(json_text(info)), manifest
+
+
+def check_written(points_dir: str | Path, pid: str, manifest: Mapping[str, Any],
+                  summary: Mapping[str, Any] | None = None) -> PointState:
+    """The state of a point directory a worker reports it wrote with ``manifest``: done when
+    the ``manifest.json`` on disk is that one, every file it lists is there with its size, and
+    ``point.json`` reads as done; else damaged (or missing: the client does not see the
+    directory, e.g. no shared file system), with what is wrong. The sha256 of the files are not
+    computed again (a rerun does that)."""
+    d = Path(points_dir) / pid
+    if not d.is_dir():
+        return PointState("missing", f"the worker wrote {d}, which this process does not see "
+                                     f"(no shared file system?)")
+    on_disk = read_json(d / MANIFEST_FILE)
+    if on_disk != json.loads(json_text(dict(manifest))):
+        return _damaged(f"{MANIFEST_FILE} is not the one the worker wrote")
+    for name, entry in manifest.get("files", {}).items():
+        path = d / name
+        try:
+            size = path.stat().st_size
+        except OSError:
+            return _damaged(f"{name} is missing")
+        if size != entry["size"]:
+            return _damaged(f"{name} has {size} bytes, the manifest says {entry['size']}")
+    info = read_json(d / POINT_FILE)
+    if not isinstance(info, dict) or info.get("status") != "done":
+        return _damaged(f"{POINT_FILE} does not say the point is done")
+    if summary is None:
+        summary = read_json(d / "summary.json")
+    if not isinstance(summary, Mapping):
+        return _damaged("summary.json does not hold a table of values")
+    return PointState("done", "", info, dict(summary))
+
+
+def remove_temporaries(points_dir: str | Path, pids: Iterable[str]) -> None:
+    """Remove the temporary directories (``.ID.tmp-…``) of the points ``pids``: those a worker
+    stopped in the middle of writing left behind. Only for workers known to be stopped."""
+    points_dir = Path(points_dir)
+    for pid in pids:
+        for tmp in points_dir.glob(f".{pid}.tmp-*"):
+            shutil.rmtree(tmp, ignore_errors=True)

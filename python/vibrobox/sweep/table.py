@@ -137,7 +137,10 @@ def collect(points: Iterable[SweepPoint], points_dir: str | Path,
             error = ""
         row: dict[str, Any] = {"point_id": point.id, "status": status, "error": error}
         row.update(parameters(point.config))
-        summary = read_json(d / "summary.json") if status == "done" else None
+        summary = None
+        if status == "done":
+            summary = state.summary if state.summary is not None else \
+                read_json(d / "summary.json")
         summary = summary if isinstance(summary, dict) else {}
         for key in SUMMARY_COLUMNS:
             row[key] = summary.get(key)
