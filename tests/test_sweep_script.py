@@ -1,6 +1,7 @@
-"""`vb.run_sweep` from a plain script, without ``if __name__ == "__main__":``: the LocalCluster's
-worker processes must not run the script again (dask starts them with multiprocessing's spawn
-method, which imports the main module in each). Real scripts run by a real Python process."""
+"""`vb.run_sweep` from a plain script, without ``if __name__ == "__main__":``: the worker
+processes (the process pool's, the LocalCluster's) must not run the script again
+(multiprocessing's spawn and forkserver methods import the main module in each). Real scripts
+run by a real Python process."""
 
 from __future__ import annotations
 
@@ -29,16 +30,19 @@ spec = SweepSpec.from_dict({
             "system.layers": 1.0},
     "grid": {"piston.frequency": [15.0, 25.0]},
 })
-report, table = vb.run_sweep(spec, here / "out", workers=2)
+report, table = vb.run_sweep(spec, here / "out", workers=2, executor=EXECUTOR)
+print("executor", report.executor)
 print("statuses", ",".join(table["status"]))
 print("main spec restored", sys.modules["__main__"].__spec__ is SPEC_BEFORE)
 """
 
 
+@pytest.mark.parametrize("executor", ["processes", "dask"])
 @pytest.mark.parametrize("how", ["script", "module"])
-def test_run_sweep_from_a_script_without_a_main_guard(tmp_path: Path, how: str) -> None:
+def test_run_sweep_from_a_script_without_a_main_guard(tmp_path: Path, how: str,
+                                                      executor: str) -> None:
     code = SCRIPT.replace("import sys\n", "import sys\nSPEC_BEFORE = sys.modules['__main__']"
-                                          ".__spec__\n", 1)
+                                          ".__spec__\n", 1).replace("EXECUTOR", repr(executor))
     (tmp_path / "plain_sweep.py").write_text(code)
     args = ["plain_sweep.py"] if how == "script" else ["-m", "plain_sweep"]
     proc = subprocess.run([sys.executable, *args], cwd=tmp_path, env=cli_env(),
@@ -47,6 +51,7 @@ def test_run_sweep_from_a_script_without_a_main_guard(tmp_path: Path, how: str) 
     assert proc.returncode == 0, output
     assert "Traceback" not in output
     assert "statuses done,done" in proc.stdout
+    assert f"executor {executor}" in proc.stdout
     assert "main spec restored True" in proc.stdout
     # The workers did not execute the script: it ran once, in its own process.
     assert (tmp_path / "ran.txt").read_text() == "ran\n"

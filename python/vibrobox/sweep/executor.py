@@ -321,6 +321,11 @@ def _sees(path: str, token: str) -> bool:
         return False
 
 
+def _executing(dask_worker: Any) -> list[str]:
+    """On a dask worker: the keys of the tasks it is running now."""
+    return [str(ts.key) for ts in dask_worker.state.executing]
+
+
 def _dask_task(task: PointTask) -> Outcome:
     return run_task(task)
 
@@ -415,11 +420,15 @@ class DaskExecutor(Executor):
 
     def running(self) -> int:
         keys = {f.key for f in self._futures}
+        if not keys:
+            return 0
         try:
-            processing = self.client.processing()
+            # Asked of the workers: the scheduler's "processing" also counts the tasks a
+            # worker holds queued behind the one it runs.
+            executing = self.client.run(_executing)
         except Exception:  # noqa: BLE001 - only for the progress display
             return 0
-        return sum(1 for tasks in processing.values() for key in tasks if key in keys)
+        return sum(1 for found in executing.values() for key in found if key in keys)
 
     def stop(self) -> None:
         super().stop()
