@@ -1,8 +1,10 @@
-"""Ctrl-C on `vibrobox sweep`: a real process with its real LocalCluster worker processes, sent
-a real SIGINT mid-sweep, both as a terminal sends it (to every process of the foreground job,
-the workers included) and as `kill -INT PID` does (the sweep's process alone). No traceback;
-the last line says the sweep was interrupted, how many points are done of how many, and the
-command that continues it; exit code 130; that command finishes the sweep."""
+"""Ctrl-C and SIGTERM on `vibrobox sweep`: a real process with its real worker processes (the
+process pool's, a LocalCluster's, or none with the inline executor), sent a real SIGINT or
+SIGTERM mid-sweep, both as a terminal or a batch system sends it (to every process of the
+job, the workers included) and as `kill -INT PID` does (the sweep's process alone). No
+traceback; the last line says the sweep was interrupted, how many points are done of how many,
+and the command that continues it; exit code 130; no half-written point is left; that command
+finishes the sweep."""
 
 from __future__ import annotations
 
@@ -42,17 +44,27 @@ def _done(points: Path, spec: sw.SweepSpec) -> int:
     return sum(sw.point_status(points, p.id) == "done" for p in spec.points())
 
 
-@pytest.mark.parametrize("target", ["job", "process"])
+@pytest.mark.parametrize(("executor", "sig", "target"), [
+    ("auto", signal.SIGINT, "job"),
+    ("auto", signal.SIGINT, "process"),
+    ("processes", signal.SIGTERM, "job"),
+    ("processes", signal.SIGTERM, "process"),
+    ("inline", signal.SIGINT, "process"),
+    ("inline", signal.SIGTERM, "process"),
+    ("dask", signal.SIGINT, "job"),
+    ("dask", signal.SIGTERM, "process"),
+])
 def test_ctrl_c_stops_the_sweep_with_one_line_and_the_command_that_continues_it(
-        tmp_path: Path, target: str) -> None:
+        tmp_path: Path, executor: str, sig: signal.Signals, target: str) -> None:
     spec_path = tmp_path / "slow.toml"
     spec_path.write_text(SLOW)
     spec = sw.SweepSpec.from_toml(spec_path)
     out = tmp_path / "out"
+    chosen = [] if executor == "auto" else ["--executor", executor]
     proc = subprocess.Popen(
         [sys.executable, "-m", "vibrobox", "sweep", "slow.toml", "--out", "out", "--workers",
-         "2"], cwd=tmp_path, env=cli_env(), start_new_session=True, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True)
+         "2", *chosen], cwd=tmp_path, env=cli_env(), start_new_session=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 240
         while len(list((out / "points").glob(f"*/{sw.MANIFEST_FILE}"))) < 1:
@@ -60,16 +72,21 @@ def test_ctrl_c_stops_the_sweep_with_one_line_and_the_command_that_continues_it(
             assert time.monotonic() < deadline, "no point finished within 240 s"
             time.sleep(0.05)
         if target == "job":
-            os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+            os.killpg(proc.pid, sig)  # what Ctrl-C in a terminal (or a batch system) does
         else:
-            os.kill(proc.pid, signal.SIGINT)
+            os.kill(proc.pid, sig)
+        signalled = time.monotonic()
         stdout, stderr = proc.communicate(timeout=120)
+        stopped = time.monotonic() - signalled
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
     output = stdout + stderr
     assert proc.returncode == 130, output
+    # The points being run stop at their next chunk of events (about 0.2 s); the rest is
+    # cancelling and the table (generous: the machine may be loaded).
+    assert stopped < 30, f"the sweep took {stopped:.1f} s to stop"
     assert "Traceback" not in output and "Error" not in output, output
     last = stderr.strip().splitlines()[-1]
     match = LINE.match(last)
@@ -79,9 +96,13 @@ def test_ctrl_c_stops_the_sweep_with_one_line_and_the_command_that_continues_it(
     assert done == _done(out / "points", spec), "the line must count the points done on disk"
     assert 1 <= done < total, "the sweep finished before it could be interrupted"
     assert not stdout.strip(), "nothing else after the interrupted line"
-    # The table is written with the points done so far.
+    # The table is written with the points done so far; nothing is left half-written.
     table = vb.load_sweep(out)
     assert list(table["status"]).count("done") == done
+    assert "failed" not in set(table["status"]), "an interrupted point is not a failed one"
+    assert not [x.name for x in (out / "points").iterdir() if x.name.startswith(".")]
+    if executor != "auto":
+        assert "--executor" in match.group(3)
 
     # The command it prints continues the sweep.
     command = shlex.split(match.group(3))

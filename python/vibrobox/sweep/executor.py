@@ -294,7 +294,9 @@ class ProcessExecutor(Executor):
         # The runs stop at their next chunk (about 0.2 s) and write nothing; a worker that
         # does not answer within a few seconds is ended.
         deadline = time.monotonic() + 5.0
-        cf.wait(list(self._futures), timeout=5.0)
+        # A cancelled future does not wake cf.wait: wait only for those already running.
+        running = [f for f in self._futures if not f.cancel()]
+        cf.wait(running, timeout=5.0)
         for proc in processes:
             proc.join(timeout=max(0.0, deadline - time.monotonic()))
             if proc.is_alive():

@@ -253,9 +253,18 @@ def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *,
                 report.interrupted = True
                 in_flight = ex.in_flight()
                 ex.stop()
-        if report.interrupted and ex.stops_workers:
-            # A worker ended in the middle of writing a point leaves its temporary directory.
-            remove_temporaries(points_dir, in_flight)
+        if report.interrupted:
+            if ex.stops_workers:
+                # A worker ended in the middle of writing a point leaves its temporary
+                # directory.
+                remove_temporaries(points_dir, in_flight)
+            # A worker may have finished writing a point after the stop was asked for (or
+            # before its outcome was read): it is whole, and it is done.
+            for pid in dict.fromkeys(in_flight):
+                found = point_state(points_dir, pid)
+                if found.status == "done" and report.states.get(pid, found).status != "done":
+                    report.states[pid] = found
+                    report.done += 1
         report.wall_seconds = time.perf_counter() - wall0
     return report
 
