@@ -9,7 +9,7 @@ The engine is written in Rust (``vibrobox._core``); this package is the user's s
     print(result.summary["lid_pressure"], result.summary["lid_pressure_err"])
 
 A run's output directory is read back with ``vb.load_run(DIR)`` (a :class:`Result`), a sweep
-(many configs, run on dask.distributed) with ``vb.load_sweep(DIR)``.
+(many configs, run in parallel) with ``vb.load_sweep(DIR)``.
 
 Configuration errors raise :class:`ConfigError`, engine failures :class:`EngineError` (a refused
 checkpoint :class:`CheckpointError`, a watchdog stall :class:`StallError`), whichever side detects

@@ -1,4 +1,5 @@
-"""Parameter sweeps: a grid of configs run on dask.distributed, one directory per point.
+"""Parameter sweeps: a grid of configs run in this process, on a pool of worker processes or
+on dask.distributed, one directory per point.
 
 How it works:
 
@@ -11,21 +12,24 @@ How it works:
   Its id is the md5 of the statepoint's JSON with sorted keys (the rule signac uses for its job
   ids), so ``points/`` is laid out like a signac workspace, and two sweeps that contain the same
   config share its directory.
-- :mod:`~vibrobox.sweep.run`: :func:`run_points` submits the points that are not finished to a
-  dask cluster (a LocalCluster of one worker process per core by default, or an existing
-  scheduler). Workers only compute: each task builds the config, runs it, and sends the
-  :class:`~vibrobox.result.Result` back.
-- :mod:`~vibrobox.sweep.store`: the client writes each point's directory atomically (a
-  temporary name in ``points/``, renamed into place when complete), so the workers need no
-  shared file system and a directory named by an id is always whole. A point that raises (or
-  whose worker dies) gets a directory with its config, its statepoint and ``point.json``
-  holding the error; the sweep goes on. Every point directory ends with a ``manifest.json``
+- :mod:`~vibrobox.sweep.run`: :func:`run_points` gives the points that are not finished to an
+  executor (:mod:`~vibrobox.sweep.executor`: ``inline`` in this process, ``processes``, a
+  pool of one worker process per core, ``dask``, a LocalCluster or an existing scheduler;
+  ``auto`` chooses), longest first, and tries a failed point once more.
+- :mod:`~vibrobox.sweep.task`: what a worker does with a point: build the config, run it, write
+  the point's directory, and send back only the small state (status, timings, summary,
+  manifest); or the Result, for workers without the client's file system.
+- :mod:`~vibrobox.sweep.store`: each point's directory is written atomically (a temporary name
+  in ``points/``, renamed into place when complete), so a directory named by an id is always
+  whole; the client checks a directory a worker reports. A point that fails twice gets a
+  directory with its config, its statepoint and ``point.json`` holding the error; the sweep
+  goes on. Every point directory ends with a ``manifest.json``
   (sizes and sha256 of its files, written last); a rerun skips the points whose files verify
   and runs the failed, damaged and missing ones again.
 - :mod:`~vibrobox.sweep.outdir`: a sweep writes only into a new or empty directory, or one that
   holds the same sweep (same base config, no point dropped), unless forced.
-- :mod:`~vibrobox.sweep.cluster`: the LocalCluster's workers do not re-run the user's script and
-  ignore Ctrl-C; the sweep stops them itself.
+- :mod:`~vibrobox.sweep.cluster`: the worker processes (the pool's, the LocalCluster's) do not
+  re-run the user's script and ignore Ctrl-C; the sweep stops them itself.
 - :mod:`~vibrobox.sweep.table`: :func:`collect` turns the point directories into one table (one
   row per point: parameters, every summary value with its error, timings), written as
   ``results.parquet`` and ``results.csv``; :func:`load_sweep` reads it back.
