@@ -252,3 +252,14 @@ def test_sweep_through_a_real_scheduler_matches_the_local_cluster(tmp_path: Path
         client_pid = str(os.getpid())
         assert all(not w.endswith(f":{client_pid}") for w in workers)
 
+        # The fallback for workers without the client's file system: the results travel back
+        # and the client writes the points; the same table.
+        back = tmp_path / "back"
+        proc = run_cli("sweep", str(path), "--out", str(back), "--scheduler", address,
+                       "--write-points", "client", "--quiet")
+        assert proc.returncode == 0, proc.stderr
+        c = vb.load_sweep(back)
+        pd.testing.assert_frame_equal(a[physics], c[physics])
+        for pid in c["point_id"]:
+            assert sw.verify_point(back / "points" / pid).status == "done"
+

@@ -110,7 +110,7 @@ def sweep(
         with sweep_progress(quiet, spec.name) as progress:
             report, _ = sw.run_sweep(spec, out, executor=executor.value, scheduler=scheduler,
                                      workers=workers, progress=progress, force=force, log=_say,
-                                     write_points=write_points.value)
+                                     write_points=write_points.value, points=points)
     except (OutputExistsError, NotADirectoryError) as exc:
         raise fail(str(exc), EXIT_USAGE) from None
     except OSError as exc:

@@ -369,8 +369,8 @@ class _Sweep:
 def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "auto",
               client: Any = None, scheduler: str | None = None, workers: int | None = None,
               progress: ProgressHook | None = None, force: bool = False,
-              log: LogHook | None = None, write_points: str = "auto"
-              ) -> tuple[SweepReport, Any]:
+              log: LogHook | None = None, write_points: str = "auto",
+              points: Sequence[SweepPoint] | None = None) -> tuple[SweepReport, Any]:
     """Run a whole sweep into ``out_dir``: ``sweep.toml`` (the sweep, base inlined),
     ``points/<id>/`` per point, ``results.parquet`` and ``results.csv``.
 
@@ -381,7 +381,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "auto",
     finished points ``spec`` shares with it are not run again.
 
     ``executor``, ``client``, ``scheduler``, ``workers``, ``write_points``: where the points
-    run and who writes them, as for :func:`run_points`.
+    run and who writes them, as for :func:`run_points`. ``points``: ``spec.points()``, when
+    the caller has them already (a sweep of 10^4 points holds 10^4 configs).
 
     Returns:
         the :class:`SweepReport` and the results DataFrame (as :func:`load_sweep` reads it).
@@ -393,7 +394,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, executor: str = "auto",
     """
     say = log or _log.info
     out = Path(out_dir)
-    points = spec.points()
+    points = spec.points() if points is None else list(points)
     note = check_sweep_dir(out, spec, points, force=force)
     if note:
         say(note)
