@@ -2,7 +2,8 @@
 
 Each measurement is a real ``vibrobox sweep`` process (``python -m vibrobox sweep ... --quiet``)
 on tiny points (5 disks, 0.6 piston periods: well under a millisecond of engine time each), so
-that what is measured is the sweep machinery, not the physics:
+that what is measured is the sweep machinery, not the physics (``--size medium``: points with
+0.4 MB of files, for the per-point measurement):
 
 - start-up: the wall time of a 1-point sweep, from the process's start to its exit;
 - per-point overhead, for each executor: ``(W * (wall_N - wall_1) - sum of the N runs' engine
@@ -21,6 +22,7 @@ Usage:
     python scripts/bench_sweeps.py                                   # this checkout
     python scripts/bench_sweeps.py --pythonpath /tmp/sweepbase/python --label main
     python scripts/bench_sweeps.py --executors inline,processes --points 200 --memory-points 0
+    python scripts/bench_sweeps.py --size medium --points 100 --memory-points 0
 """
 
 from __future__ import annotations
@@ -37,9 +39,16 @@ from pathlib import Path
 
 import pandas as pd
 
-#: The tiny point: 5 disks, a warm-up of 0.1 periods and a measurement of 0.5.
-TINY = {"system.particles": 5, "run.warmup_periods": 0.1, "run.measure_periods": 0.5,
-        "run.blocks": 2}
+#: The points measured: ``tiny`` (5 disks, a warm-up of 0.1 periods and a measurement of 0.5:
+#: the sweep's machinery alone) and ``medium`` (one layer of 100 disks, 20 periods sampled 64
+#: times each and profiles of 200 bins: files of about 0.5 MB, whose journey and writing a
+#: sweep pays per point).
+POINTS = {
+    "tiny": {"system.particles": 5, "run.warmup_periods": 0.1, "run.measure_periods": 0.5,
+             "run.blocks": 2},
+    "medium": {"system.layers": 1.0, "run.warmup_periods": 2.0, "run.measure_periods": 100.0,
+               "run.blocks": 4, "run.samples_per_period": 64, "output.profile_bins": 200},
+}
 
 # Runs the CLI in this process and prints the process's peak RSS as it exits.
 _DRIVER = (
@@ -51,10 +60,10 @@ _DRIVER = (
 )
 
 
-def sweep_file(path: Path, points: int) -> Path:
-    """A sweep of ``points`` tiny points (distinct seeds)."""
+def sweep_file(path: Path, points: int, size: str = "tiny") -> Path:
+    """A sweep of ``points`` points of ``size`` (distinct seeds)."""
     lines = ['name = "bench"', "[set]"]
-    lines += [f'"{k}" = {v!r}' for k, v in TINY.items()]
+    lines += [f'"{k}" = {v!r}' for k, v in POINTS[size].items()]
     lines += ["[grid]", f"seed = {list(range(1, points + 1))!r}"]
     path.write_text("\n".join(lines) + "\n")
     return path
@@ -103,6 +112,8 @@ def main() -> None:
     parser.add_argument("--executors", default="inline,processes,dask")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--points", type=int, default=200)
+    parser.add_argument("--size", choices=sorted(POINTS), default="tiny",
+                        help="the points of the per-point measurement")
     parser.add_argument("--memory-points", type=int, default=10_000)
     parser.add_argument("--memory-executor", default="processes")
     parser.add_argument("--repeat", type=int, default=3, help="1-point sweeps per executor")
@@ -115,9 +126,9 @@ def main() -> None:
         executors = ["dask"]
     work = Path(tempfile.mkdtemp(prefix="bench-sweeps-"))
     one = sweep_file(work / "one.toml", 1)
-    many = sweep_file(work / "many.toml", args.points)
+    many = sweep_file(work / "many.toml", args.points, args.size)
     record: dict[str, object] = {"label": args.label, "workers": args.workers,
-                                 "points": args.points, "executors": {}}
+                                 "points": args.points, "size": args.size, "executors": {}}
     try:
         for executor in executors:
             workers = 1 if executor == "inline" else args.workers
@@ -134,7 +145,8 @@ def main() -> None:
                 "overhead_per_point_seconds": round(overhead, 4),
                 "client_rss_mib": round(run["rss_mib"], 1)}
             print(f"[{args.label}] {executor:9s} start-up {start:6.2f} s (1 point; "
-                  f"min of {args.repeat}); {args.points} points on {workers} worker(s): "
+                  f"min of {args.repeat}); {args.points} {args.size} points on {workers} "
+                  f"worker(s): "
                   f"{run['wall']:6.2f} s, overhead {overhead:.4f} s per point; client "
                   f"{run['rss_mib']:.0f} MiB", flush=True)
         if args.memory_points:
