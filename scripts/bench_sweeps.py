@@ -40,9 +40,9 @@ from pathlib import Path
 import pandas as pd
 
 #: The points measured: ``tiny`` (5 disks, a warm-up of 0.1 periods and a measurement of 0.5:
-#: the sweep's machinery alone) and ``medium`` (one layer of 100 disks, 20 periods sampled 64
-#: times each and profiles of 200 bins: files of about 0.5 MB, whose journey and writing a
-#: sweep pays per point).
+#: the sweep's machinery alone) and ``medium`` (one layer of 100 disks, 100 periods sampled 64
+#: times each, profiles of 200 bins: about 0.06 s of engine time and 0.4 MB of files, whose
+#: journey and writing a sweep pays per point).
 POINTS = {
     "tiny": {"system.particles": 5, "run.warmup_periods": 0.1, "run.measure_periods": 0.5,
              "run.blocks": 2},
