@@ -240,8 +240,9 @@ def test_sweep_through_a_real_scheduler_matches_the_local_cluster(tmp_path: Path
 
     with dask_cluster(tmp_path / "dask-logs", workers=2) as address:
         remote = tmp_path / "remote"
-        proc = run_cli("sweep", str(path), "--out", str(remote), "--scheduler", address,
-                       "--quiet")
+        # A relative --out: the workers, started elsewhere, write where the client reads.
+        proc = run_cli("sweep", str(path), "--out", "remote", "--scheduler", address,
+                       "--quiet", cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
         a, b = vb.load_sweep(local), vb.load_sweep(remote)
         physics = [c for c in a.columns if c not in TIMING]

@@ -55,6 +55,9 @@ def test_unknown_executor_and_scheduler_without_dask_are_refused(tmp_path: Path)
     spec = small_spec()
     with pytest.raises(ValueError, match="executor = 'threads': must be one of auto, inline"):
         sw.run_points(spec.points(), tmp_path / "p", executor="threads")
+    with pytest.raises(ValueError, match="a dask scheduler or client needs executor = 'dask'"):
+        sw.run_points(spec.points(), tmp_path / "p", executor="processes",
+                      scheduler="tcp://127.0.0.1:1")
     with pytest.raises(ValueError, match="write_points = 'nobody'"):
         sw.run_points(spec.points(), tmp_path / "p", write_points="nobody")
     assert not (tmp_path / "p").exists(), "nothing is written before the arguments are checked"
@@ -202,3 +205,4 @@ def test_a_point_whose_pool_worker_is_killed_is_run_again(tmp_path: Path) -> Non
     for point in spec.points():
         assert sw.verify_point(tmp_path / "points" / point.id).status == "done"
     assert not [x for x in (tmp_path / "points").iterdir() if x.name.startswith(".")]
+

@@ -446,9 +446,16 @@ def choose(executor: str, *, points: int, cost: float, scheduler: str | None = N
            client: Any = None) -> str:
     """The executor ``auto`` stands for (others are returned as they are): ``dask`` with a
     scheduler or a client, ``inline`` for one point or a total estimated cost below
-    :data:`INLINE_COST`, else ``processes``."""
+    :data:`INLINE_COST`, else ``processes``.
+
+    Raises:
+        ValueError: an unknown executor, or a scheduler or client with one that is not dask.
+    """
     if executor not in EXECUTORS:
         raise ValueError(f"executor = {executor!r}: must be one of {', '.join(EXECUTORS)}")
+    if executor not in ("auto", "dask") and (client is not None or scheduler):
+        raise ValueError(f"executor = {executor!r} runs on this machine: a dask scheduler or "
+                         f"client needs executor = 'dask' (or 'auto')")
     if executor != "auto":
         return executor
     if client is not None or scheduler:
@@ -473,9 +480,7 @@ def open_executor(name: str, *, points_dir: Path, client: Any = None,
     if write_points not in WRITE_POINTS:
         raise ValueError(f"write_points = {write_points!r}: must be one of "
                          f"{', '.join(WRITE_POINTS)}")
-    if name != "dask" and (client is not None or scheduler):
-        raise ValueError(f"executor = {name!r} runs on this machine: a dask scheduler or "
-                         f"client needs executor = 'dask' (or 'auto')")
+    choose(name, points=points, cost=0.0, scheduler=scheduler, client=client)
     ex: Executor
     if name == "inline":
         ex = InlineExecutor(stop)

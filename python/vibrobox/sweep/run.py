@@ -293,7 +293,9 @@ class _Sweep:
         self.attempts[point.id] = attempt
         return PointTask(id=point.id, config=point.config.to_dict(),
                          statepoint=point.statepoint, attempt=attempt,
-                         points_dir=str(self.points_dir) if self.ex.writes_on_worker else None,
+                         # Absolute: a worker's working directory need not be this one's.
+                         points_dir=str(self.points_dir.absolute())
+                         if self.ex.writes_on_worker else None,
                          client_host=self.host)
 
     def _show(self) -> None:
