@@ -206,3 +206,31 @@ def test_a_point_whose_pool_worker_is_killed_is_run_again(tmp_path: Path) -> Non
         assert sw.verify_point(tmp_path / "points" / point.id).status == "done"
     assert not [x for x in (tmp_path / "points").iterdir() if x.name.startswith(".")]
 
+
+
+@requires_core
+def test_inline_and_processes_do_not_import_dask_or_matplotlib(tmp_path: Path) -> None:
+    # Start-up: dask's and matplotlib's imports cost seconds; a sweep that does not use them
+    # must not load them (a real `vibrobox sweep`, run in this interpreter's image).
+    import subprocess
+    import sys
+
+    from support import cli_env
+
+    (tmp_path / "s.toml").write_text(
+        'name = "s"\n[set]\n"system.particles" = 5\n"run.warmup_periods" = 0.1\n'
+        '"run.measure_periods" = 0.5\n"run.blocks" = 2\n[grid]\nseed = [1, 2]\n')
+    code = ("import runpy, sys\n"
+            "sys.argv = ['vibrobox', *sys.argv[1:]]\n"
+            "try:\n"
+            "    runpy.run_module('vibrobox', run_name='__main__')\n"
+            "finally:\n"
+            "    print('loaded', sorted(m for m in ('distributed', 'dask', 'matplotlib')"
+            " if m in sys.modules))\n")
+    for executor in ("inline", "processes"):
+        proc = subprocess.run([sys.executable, "-c", code, "sweep", "s.toml", "--out",
+                               f"out-{executor}", "--executor", executor, "--quiet"],
+                              cwd=tmp_path, env=cli_env(), capture_output=True, text=True,
+                              timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        assert "loaded []" in proc.stdout, proc.stdout

@@ -57,9 +57,9 @@ EXECUTORS = ("auto", "inline", "processes", "dask")
 WRITE_POINTS = ("auto", "worker", "client")
 #: ``auto`` runs a sweep inline when its estimated cost (the sum of
 #: :func:`vibrobox.sweep.estimated_cost`, disks times simulated seconds plus one per point) is
-#: below this: about a second of engine time on one core, what starting a pool of worker
-#: processes costs.
-INLINE_COST = 400.0
+#: below this: about half a second of engine time on one core (the paper's bed runs some 3000
+#: to 5000 disk-seconds a second), less than starting a pool of worker processes costs.
+INLINE_COST = 2000.0
 
 _log = logging.getLogger("vibrobox.sweep")
 
