@@ -234,3 +234,15 @@ def test_inline_and_processes_do_not_import_dask_or_matplotlib(tmp_path: Path) -
                               timeout=300)
         assert proc.returncode == 0, proc.stderr
         assert "loaded []" in proc.stdout, proc.stdout
+
+
+def test_only_the_temporaries_of_the_given_points_are_removed(tmp_path: Path) -> None:
+    from vibrobox.sweep.store import remove_temporaries
+
+    a, b = "a" * 32, "b" * 32
+    for name in (f".{a}.tmp-1234abcd", f".{b}.tmp-5678ef01", a, f".{a}.old-9abc"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "summary.json").write_text("{}")
+    remove_temporaries(tmp_path, [a])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [f".{b}.tmp-5678ef01", a, f".{a}.old-9abc"])

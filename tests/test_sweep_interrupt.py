@@ -67,7 +67,9 @@ def test_ctrl_c_stops_the_sweep_with_one_line_and_the_command_that_continues_it(
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 240
-        while len(list((out / "points").glob(f"*/{sw.MANIFEST_FILE}"))) < 1:
+        # A finished point (not one still being assembled under its hidden temporary name).
+        while len([m for m in (out / "points").glob(f"*/{sw.MANIFEST_FILE}")
+                   if not m.parent.name.startswith(".")]) < 1:
             assert proc.poll() is None, proc.communicate()
             assert time.monotonic() < deadline, "no point finished within 240 s"
             time.sleep(0.05)

@@ -195,8 +195,8 @@ class ProcessExecutor(Executor):
         super().__init__()
         self.workers = max(1, workers or os.cpu_count() or 1)
         self._ctx = _context()
-        self._started = self._ctx.SimpleQueue()
-        self._stopping = self._ctx.Event()
+        self._started: Any = None
+        self._stopping: Any = None
         self._pool: cf.ProcessPoolExecutor | None = None
         self._spawned = 0
         self._futures: dict[cf.Future, PointTask] = {}
@@ -210,6 +210,9 @@ class ProcessExecutor(Executor):
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
         self._spawned = 0
+        # A queue and an event of its own: a worker killed while it held their lock (the
+        # reason a pool is replaced) would leave them locked for the next pool's workers.
+        self._started, self._stopping = self._ctx.SimpleQueue(), self._ctx.Event()
         return cf.ProcessPoolExecutor(self.workers, mp_context=self._ctx,
                                       initializer=_pool_init,
                                       initargs=(self._started, self._stopping))
@@ -237,6 +240,7 @@ class ProcessExecutor(Executor):
             self._futures[fut] = task
 
     def _replace_pool(self) -> None:
+        self._drain_started()  # the points the old pool started are still told apart
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
         self._pool = None
@@ -245,7 +249,7 @@ class ProcessExecutor(Executor):
         return [t.id for t in self._futures.values()]
 
     def _drain_started(self) -> None:
-        while not self._started.empty():
+        while self._started is not None and not self._started.empty():
             self._running.add(self._started.get())
 
     def wait(self, timeout: float) -> list[Outcome]:
@@ -285,10 +289,10 @@ class ProcessExecutor(Executor):
 
     def stop(self) -> None:
         super().stop()
-        self._stopping.set()
         pool, self._pool = self._pool, None
         if pool is None:
             return
+        self._stopping.set()
         processes = list((getattr(pool, "_processes", None) or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
         # The runs stop at their next chunk (about 0.2 s) and write nothing; a worker that

@@ -246,23 +246,25 @@ def run_points(points: Sequence[SweepPoint], points_dir: str | Path, *,
         with open_executor(name, points_dir=points_dir, client=client, scheduler=scheduler,
                            workers=workers, stop=lambda: interrupt.requested,
                            write_points=write_points, log=log, points=len(todo)) as ex:
+            sweep = _Sweep(ex, todo, costs, points_dir, state, report, progress)
             if not interrupt.requested:
-                _Sweep(ex, todo, costs, points_dir, state, report, progress).run(
-                    poll_seconds, interrupt)
+                sweep.run(poll_seconds, interrupt)
             if interrupt.requested:
                 report.interrupted = True
-                in_flight = ex.in_flight()
                 ex.stop()
         if report.interrupted:
+            given = list(sweep.attempts)  # every point this call gave to a worker
             if ex.stops_workers:
                 # A worker ended in the middle of writing a point leaves its temporary
-                # directory.
-                remove_temporaries(points_dir, in_flight)
+                # directory (the workers are stopped: none is writing now).
+                remove_temporaries(points_dir, given)
             # A worker may have finished writing a point after the stop was asked for (or
             # before its outcome was read): it is whole, and it is done.
-            for pid in dict.fromkeys(in_flight):
+            for pid in given:
+                if report.states[pid].status == "done":
+                    continue
                 found = point_state(points_dir, pid)
-                if found.status == "done" and report.states.get(pid, found).status != "done":
+                if found.status == "done":
                     report.states[pid] = found
                     report.done += 1
         report.wall_seconds = time.perf_counter() - wall0
@@ -322,9 +324,11 @@ class _Sweep:
     def _record(self, outcome: Outcome, interrupt: _Interrupt) -> None:
         point = self.by_id[outcome.id]
         attempt = self.attempts[outcome.id]
+        if interrupt.requested and outcome.status != "done":
+            # Not finished: stopped, or failed as the stop reached its worker (a SIGTERM sent
+            # to the whole job ends the pool's workers); a rerun runs it.
+            return
         if outcome.status == "interrupted":
-            if interrupt.requested:
-                return  # not finished; a rerun runs it
             outcome.status = "error"
             outcome.error = {"type": "Interrupted", "message": "the worker was stopped (a "
                              "signal) before the point's end", "traceback": ""}

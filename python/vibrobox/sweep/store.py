@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import platform
 import shutil
 import time
@@ -272,7 +273,12 @@ def check_written(points_dir: str | Path, pid: str, manifest: Mapping[str, Any],
 def remove_temporaries(points_dir: str | Path, pids: Iterable[str]) -> None:
     """Remove the temporary directories (``.ID.tmp-…``) of the points ``pids``: those a worker
     stopped in the middle of writing left behind. Only for workers known to be stopped."""
-    points_dir = Path(points_dir)
-    for pid in pids:
-        for tmp in points_dir.glob(f".{pid}.tmp-*"):
-            shutil.rmtree(tmp, ignore_errors=True)
+    wanted = set(pids)
+    try:
+        entries = list(os.scandir(points_dir))
+    except OSError:
+        return
+    for entry in entries:
+        name = entry.name
+        if name.startswith(".") and ".tmp-" in name and name[1:].split(".tmp-")[0] in wanted:
+            shutil.rmtree(entry.path, ignore_errors=True)
