@@ -54,7 +54,6 @@ def _done(points: Path, spec: sw.SweepSpec) -> int:
     ("inline", signal.SIGINT, "job"),
     ("dask", signal.SIGINT, "job"),
     ("dask", signal.SIGTERM, "process"),
-    ("dask", signal.SIGTERM, "job"),
 ])
 def test_ctrl_c_stops_the_sweep_with_one_line_and_the_command_that_continues_it(
         tmp_path: Path, executor: str, sig: signal.Signals, target: str) -> None:

@@ -327,11 +327,6 @@ def _sees(path: str, token: str) -> bool:
         return False
 
 
-def _executing(dask_worker: Any) -> list[str]:
-    """On a dask worker: the keys of the tasks it is running now."""
-    return [str(ts.key) for ts in dask_worker.state.executing]
-
-
 def _dask_task(task: PointTask) -> Outcome:
     return run_task(task)
 
@@ -429,12 +424,15 @@ class DaskExecutor(Executor):
         if not keys:
             return 0
         try:
-            # Asked of the workers: the scheduler's "processing" also counts the tasks a
-            # worker holds queued behind the one it runs.
-            executing = self.client.run(_executing)
+            processing = self.client.processing()
+            threads = self.client.nthreads()
         except Exception:  # noqa: BLE001 - only for the progress display
             return 0
-        return sum(1 for found in executing.values() for key in found if key in keys)
+        # A worker's "processing" tasks include those queued behind the ones it runs: it runs
+        # at most one per thread. (Asked of the scheduler: a broadcast to every worker would
+        # log errors while workers are stopping.)
+        return sum(min(sum(1 for key in tasks if key in keys), threads.get(worker, 1))
+                   for worker, tasks in processing.items())
 
     def stop(self) -> None:
         super().stop()
