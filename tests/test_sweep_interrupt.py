@@ -65,7 +65,9 @@ def test_ctrl_c_stops_the_sweep_with_one_line_and_the_command_that_continues_it(
     proc = subprocess.Popen(
         [sys.executable, "-m", "vibrobox", "sweep", "slow.toml", "--out", "out", "--workers",
          "2", *chosen], cwd=tmp_path, env=cli_env(), start_new_session=True,
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        # As from a terminal: a test suite started in the background inherits SIGINT ignored.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 240
         # A finished point (not one still being assembled under its hidden temporary name).
