@@ -246,3 +246,31 @@ def test_only_the_temporaries_of_the_given_points_are_removed(tmp_path: Path) ->
     remove_temporaries(tmp_path, [a])
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         [f".{b}.tmp-5678ef01", a, f".{a}.old-9abc"])
+
+
+@requires_core
+def test_a_pool_whose_workers_cannot_start_fails_the_points_and_ends(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Workers that die as they start (here: the initializer exits the process) break every
+    # pool: the points count an attempt each time and end failed, instead of waiting forever
+    # for a pool that works.
+    from concurrent import futures as cf
+
+    from vibrobox.sweep import executor
+
+    def dying_pool(self: executor.ProcessExecutor) -> cf.ProcessPoolExecutor:
+        self._spawned = 0
+        self._started, self._stopping = self._ctx.SimpleQueue(), self._ctx.Event()
+        self._pool_ran = False
+        return cf.ProcessPoolExecutor(self.workers, mp_context=self._ctx,
+                                      initializer=os._exit, initargs=(3,))
+
+    monkeypatch.setattr(executor.ProcessExecutor, "_new_pool", dying_pool)
+    spec = small_spec()
+    points = spec.points()[:2]
+    report = sw.run_points(points, tmp_path / "points", executor="processes", workers=2)
+    assert (report.done, report.failed) == (0, 2)
+    for point in points:
+        info = json.loads((tmp_path / "points" / point.id / "point.json").read_text())
+        assert info["attempts"] == sw.MAX_ATTEMPTS
+        assert info["error"]["type"] == "BrokenProcessPool"

@@ -201,6 +201,7 @@ class ProcessExecutor(Executor):
         self._spawned = 0
         self._futures: dict[cf.Future, PointTask] = {}
         self._running: set[tuple[str, int]] = set()
+        self._pool_ran = False  # whether a worker of the current pool has started a point
         self._main = contextlib.ExitStack()
 
     def __enter__(self) -> ProcessExecutor:
@@ -213,6 +214,7 @@ class ProcessExecutor(Executor):
         # A queue and an event of its own: a worker killed while it held their lock (the
         # reason a pool is replaced) would leave them locked for the next pool's workers.
         self._started, self._stopping = self._ctx.SimpleQueue(), self._ctx.Event()
+        self._pool_ran = False
         return cf.ProcessPoolExecutor(self.workers, mp_context=self._ctx,
                                       initializer=_pool_init,
                                       initargs=(self._started, self._stopping))
@@ -251,6 +253,7 @@ class ProcessExecutor(Executor):
     def _drain_started(self) -> None:
         while self._started is not None and not self._started.empty():
             self._running.add(self._started.get())
+            self._pool_ran = True
 
     def wait(self, timeout: float) -> list[Outcome]:
         self._feed()
@@ -270,8 +273,9 @@ class ProcessExecutor(Executor):
                 outcomes.append(fut.result())
             except cf.BrokenExecutor as exc:
                 broken = True
-                if ran:
-                    # Its worker died under it (killed, out of memory): an attempt.
+                if ran or not self._pool_ran:
+                    # Its worker died under it (killed, out of memory), or the pool's workers
+                    # could not start at all: an attempt.
                     outcomes.append(_error_outcome(task, exc))
                 else:
                     # It never started: not its fault; it waits for the next pool.
