@@ -13,6 +13,8 @@ from vibrobox.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_USAGE,
     OUT,
+    Executor,
+    ExecutorOption,
     SchedulerOption,
     WorkersOption,
     fail,
@@ -39,6 +41,7 @@ def reproduce(
         typer.Option("--runs", help="Where the point directories go (default: OUT/runs).",
                      show_default=False),
     ] = None,
+    executor: ExecutorOption = Executor.auto,
     scheduler: SchedulerOption = None,
     workers: WorkersOption = None,
     no_figures: Annotated[
@@ -55,6 +58,10 @@ def reproduce(
         raise fail(f"unknown target(s) {', '.join(unknown)} (known: "
                     f"{', '.join(rp.TARGET_NAMES)}, all)", EXIT_USAGE)
 
+    if scheduler and executor not in (Executor.auto, Executor.dask):
+        raise fail(f"--scheduler {scheduler} needs --executor dask (or auto), not "
+                   f"{executor.value}", EXIT_USAGE)
+
     def progress(target: str) -> Any:
         return sweep_progress(quiet, target)
 
@@ -64,7 +71,8 @@ def reproduce(
 
     try:
         timing = rp.reproduce(targets, out, quick=quick, runs=runs, scheduler=scheduler,
-                              workers=workers, draw=not no_figures, progress=progress, log=log)
+                              workers=workers, executor=executor.value, draw=not no_figures,
+                              progress=progress, log=log)
     except KeyboardInterrupt:
         ERR.print("[yellow]interrupted; finished points are kept, rerun to continue[/yellow]")
         raise typer.Exit(EXIT_INTERRUPTED) from None

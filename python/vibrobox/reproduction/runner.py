@@ -4,7 +4,8 @@ target's tables, check its claims and draw its figures.
 How it works:
 
 - A target (``fig1`` … ``gamma``, ``convergence``, or ``all``) names the sweeps of
-  :mod:`vibrobox.reproduction.studies`. Their points run on one dask client, all in one points
+  :mod:`vibrobox.reproduction.studies`. Their points run on an executor of
+  :mod:`vibrobox.sweep.executor` (with dask, on one client for every target), all in one points
   folder (``RUNS/points``, by default ``OUT/runs/points``), so a point shared by several
   targets runs once, and a rerun reuses every finished point.
 - For each sweep, ``OUT/sweeps/NAME.toml`` records it (``vibrobox sweep`` runs it again) and
@@ -58,6 +59,7 @@ from vibrobox.sweep import (
     run_points,
     write_table,
 )
+from vibrobox.sweep.executor import choose
 
 __all__ = ["TARGETS", "TARGET_NAMES", "machine_description", "reproduce"]
 
@@ -105,7 +107,7 @@ def _write_json(path: Path, value: Any) -> None:
 
 def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
               runs: str | Path | None = None, scheduler: str | None = None,
-              workers: int | None = None, draw: bool = True,
+              workers: int | None = None, executor: str = "auto", draw: bool = True,
               progress: Callable[[str], AbstractContextManager[ProgressHook | None]]
               | None = None,
               log: Callable[[str], None] = print) -> dict[str, Any]:
@@ -117,6 +119,8 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
         quick: the reduced scale (:data:`vibrobox.reproduction.studies.QUICK`).
         runs: where the point directories go (default ``OUT/runs``).
         scheduler, workers: as for :func:`vibrobox.sweep.open_client`.
+        executor: as for :func:`vibrobox.sweep.run_points`; ``auto`` is dask with a scheduler,
+            else chosen for each target's points.
         draw: draw figures and check claims after the runs.
         progress: ``progress(target)`` gives a context manager that yields the progress
             callback for that target's points.
@@ -155,8 +159,13 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
     stack = ExitStack()
     clients: list[Any] = []
 
+    use_dask = executor == "dask" or (executor == "auto" and bool(scheduler))
+    choose(executor, points=0, cost=0.0, scheduler=scheduler)  # refuses a bad pairing now
+
     def client_for(points: Sequence[Any]) -> Any:
         """The dask client, opened when the first point that is not finished needs it."""
+        if not use_dask:
+            return None
         if not clients and any(point_status(points_dir, p.id) != "done" for p in points):
             clients.append(stack.enter_context(open_client(scheduler, workers)))
         return clients[0] if clients else None
@@ -176,7 +185,8 @@ def reproduce(targets: Sequence[str], out: str | Path, *, quick: bool = False,
                 with (progress(target) if progress else nullcontext(None)) as hook:
                     todo = list(points.values())
                     report = run_points(todo, points_dir, client=client_for(todo),
-                                        progress=hook)
+                                        executor="dask" if use_dask else executor,
+                                        workers=workers, progress=hook)
                     if report.interrupted:  # Ctrl-C: run_points stops and returns
                         raise KeyboardInterrupt
             tables = {}
