@@ -191,9 +191,12 @@ class ProcessExecutor(Executor):
 
     name = "processes"
 
-    def __init__(self, workers: int | None = None) -> None:
+    def __init__(self, workers: int | None = None,
+                 stop: Callable[[], bool] | None = None) -> None:
         super().__init__()
         self.workers = max(1, workers or os.cpu_count() or 1)
+        self._stop = stop or (lambda: False)
+        self._lost: list[Outcome] = []  # points that could not be handed to a pool
         self._ctx = _context()
         self._started: Any = None
         self._stopping: Any = None
@@ -220,8 +223,9 @@ class ProcessExecutor(Executor):
                                       initargs=(self._started, self._stopping))
 
     def _feed(self) -> None:
-        """Give waiting points to the pool, one per idle worker."""
-        while self._queue and len(self._futures) < self.workers:
+        """Give waiting points to the pool, one per idle worker (none once the sweep is being
+        stopped: no new pool is started then)."""
+        while self._queue and len(self._futures) < self.workers and not self._stop():
             task = self._next()
             assert task is not None
             if self._pool is None:
@@ -239,6 +243,12 @@ class ProcessExecutor(Executor):
                 self._replace_pool()
                 self.submit(task, priority=1 << 30)
                 continue
+            except OSError as exc:
+                # No worker process could be started (the forkserver gone, no more processes):
+                # an attempt.
+                self._replace_pool()
+                self._lost.append(_error_outcome(task, exc))
+                continue
             self._futures[fut] = task
 
     def _replace_pool(self) -> None:
@@ -255,14 +265,18 @@ class ProcessExecutor(Executor):
             self._running.add(self._started.get())
             self._pool_ran = True
 
+    @property
+    def busy(self) -> bool:
+        return bool(self._queue) or bool(self._futures) or bool(self._lost)
+
     def wait(self, timeout: float) -> list[Outcome]:
         self._feed()
+        outcomes, self._lost = self._lost, []
         if not self._futures:
-            return []
+            return outcomes
         done, _ = cf.wait(list(self._futures), timeout=timeout,
                           return_when=cf.FIRST_COMPLETED)
         self._drain_started()
-        outcomes = []
         broken = False
         for fut in done:
             task = self._futures.pop(fut)
@@ -491,7 +505,7 @@ def open_executor(name: str, *, points_dir: Path, client: Any = None,
     if name == "inline":
         ex = InlineExecutor(stop)
     elif name == "processes":
-        ex = ProcessExecutor(min(workers or os.cpu_count() or 1, max(points, 1)))
+        ex = ProcessExecutor(min(workers or os.cpu_count() or 1, max(points, 1)), stop)
     elif name == "dask":
         ex = DaskExecutor(client, scheduler, workers, points_dir=points_dir,
                           write_points=write_points, log=log)
