@@ -240,8 +240,9 @@ def test_sweep_through_a_real_scheduler_matches_the_local_cluster(tmp_path: Path
 
     with dask_cluster(tmp_path / "dask-logs", workers=2) as address:
         remote = tmp_path / "remote"
-        proc = run_cli("sweep", str(path), "--out", str(remote), "--scheduler", address,
-                       "--quiet")
+        # A relative --out: the workers, started elsewhere, write where the client reads.
+        proc = run_cli("sweep", str(path), "--out", "remote", "--scheduler", address,
+                       "--quiet", cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
         a, b = vb.load_sweep(local), vb.load_sweep(remote)
         physics = [c for c in a.columns if c not in TIMING]
@@ -251,4 +252,15 @@ def test_sweep_through_a_real_scheduler_matches_the_local_cluster(tmp_path: Path
         # The points ran in the scheduler's workers, not in the client.
         client_pid = str(os.getpid())
         assert all(not w.endswith(f":{client_pid}") for w in workers)
+
+        # The fallback for workers without the client's file system: the results travel back
+        # and the client writes the points; the same table.
+        back = tmp_path / "back"
+        proc = run_cli("sweep", str(path), "--out", str(back), "--scheduler", address,
+                       "--write-points", "client", "--quiet")
+        assert proc.returncode == 0, proc.stderr
+        c = vb.load_sweep(back)
+        pd.testing.assert_frame_equal(a[physics], c[physics])
+        for pid in c["point_id"]:
+            assert sw.verify_point(back / "points" / pid).status == "done"
 
