@@ -328,7 +328,11 @@ fn check_observers(e: &Engine) -> Result<(), String> {
             if samples == 0.0 || t.v_lo[start].is_nan() {
                 continue;
             }
-            let integral: f64 = (start..start + bins).map(|r| t.density[r] * (t.v_hi[r] - t.v_lo[r])).sum();
+            // The bins' common width as the engine computes it, (hi − lo) / bins: an edge
+            // difference v_hi − v_lo loses digits when the range sits far from zero (a single
+            // disk flying fast with almost no spread), by ε |lo| / w, up to 1e-8 here.
+            let w = (t.v_hi[start + bins - 1] - t.v_lo[start]) / bins as f64;
+            let integral: f64 = (start..start + bins).map(|r| t.density[r] * w).sum();
             if (integral + outside / samples - 1.0).abs() > 1e-9 {
                 return Err(format!(
                     "velocity histogram of band {} {}: integral {integral}, outside {outside} of {samples}",
