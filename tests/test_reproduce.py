@@ -175,7 +175,8 @@ def test_reproduce_quick_fig2_fig4(tmp_path: Path) -> None:
 def test_reproduce_quick_every_other_target_draws(tmp_path: Path) -> None:
     """Every other target at the quick scale runs and draws its figure (so none can rot)."""
     out = tmp_path / "repro"
-    targets = ["fig1", "fig3", "convergence", "tc", "gap", "width", "rough", "gamma", "dim3"]
+    targets = ["fig1", "fig3", "convergence", "tc", "gap", "width", "rough", "gamma", "dim3",
+               "waveform"]
     proc = run_cli("reproduce", *targets, "--quick", "--out", str(out), "--workers", "2",
                    "--quiet", timeout=600)
     assert proc.returncode == 0, proc.stderr + proc.stdout
@@ -190,6 +191,9 @@ def test_reproduce_quick_every_other_target_draws(tmp_path: Path) -> None:
     dim3 = {c["key"]: c for c in claims if c["target"] == "dim3"}
     assert dim3["dim3.momentum"]["verdict"] == "agrees", dim3["dim3.momentum"]
     assert {"dim3.max", "dim3.theta", "dim3.box"} <= set(dim3)
+    wave = {c["key"]: c for c in claims if c["target"] == "waveform"}
+    assert wave["waveform.momentum"]["verdict"] == "agrees", wave["waveform.momentum"]
+    assert {"waveform.same_v", "waveform.theta", "waveform.max.v"} <= set(wave)
 
 
 def test_unknown_target_is_a_usage_error(tmp_path: Path) -> None:

@@ -28,8 +28,9 @@ def reproduce(
     targets: Annotated[
         list[str],
         typer.Argument(help="What to reproduce: fig1, fig2, fig3, fig4, gap, rough, width, "
-                            "gamma, tc, convergence, dim3 (beyond the paper: Fig. 2(b) and "
-                            "4(d) in 3D), or all.", show_default=False),
+                            "gamma, tc, convergence; beyond the paper dim3 (Fig. 2(b) and 4(d) "
+                            "in 3D) and waveform (on a sine piston); or all.",
+                            show_default=False),
     ],
     out: Annotated[
         Path, typer.Option("--out", "-o", help="Where figures, tables and claims go.")

@@ -48,6 +48,7 @@ from vibrobox.reproduction import (
     rough,
     studies,
     tc,
+    waveform,
     width,
 )
 from vibrobox.reproduction.context import Context, write_derived
@@ -72,6 +73,7 @@ TARGET_NAMES: tuple[str, ...] = tuple(studies.TARGETS)
 TARGETS: dict[str, ModuleType] = {
     "fig1": fig1, "fig2": fig2, "fig3": fig3, "fig4": fig4, "convergence": convergence,
     "tc": tc, "gap": gap, "width": width, "rough": rough, "gamma": gamma, "dim3": dim3,
+    "waveform": waveform,
 }
 
 

@@ -17,6 +17,7 @@ itself fluctuates by tens of percent from one period to the next).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -225,6 +226,26 @@ def dim3_sweeps(s: Scale) -> list[SweepSpec]:
         description="3D: the box-size check, 3 cm x 3 cm")]
 
 
+def waveform_sweeps(s: Scale) -> list[SweepSpec]:
+    """Beyond the paper: Fig. 2(b) and Fig. 4(d) (r(v), g = 9.8) on the sine piston, at the
+    paper's A and f (a gentler drive: V = π A f against 4 A f) and at the same peak speed V
+    (f scaled by 4/π). The two-parabola reference is Fig. 4(d)'s sweep, on the same grid."""
+    sine = {**R_V, "piston.waveform": "sine"}
+    same_v = [f * 4.0 / math.pi for f in FREQUENCIES]
+    return [SweepSpec(
+        name="waveform-sine", base=s.base(**sine),
+        grid=_grid(system__layers=s.fig4_layers, piston__frequency=FREQUENCIES),
+        description="the sine piston at the paper's A and f"),
+        SweepSpec(
+        name="waveform-sine-v", base=s.base(**sine),
+        grid=_grid(system__layers=s.fig4_layers, piston__frequency=same_v),
+        description="the sine piston at the paper's peak speeds (f x 4/pi)"),
+        SweepSpec(
+        name="waveform-reference", base=s.base(**R_V, **{"system.gravity": 9.8}),
+        grid=_grid(system__layers=s.fig4_layers, piston__frequency=FREQUENCIES),
+        description="the two-parabola piston (Fig. 4(d)'s points)")]
+
+
 #: The representative points of the t_c study and of the convergence study, as overrides.
 REPRESENTATIVE: dict[str, dict[str, Any]] = {
     "rv-n1-f20": {**R_V, "system.layers": 1.0, "piston.frequency": 20.0},
@@ -293,6 +314,7 @@ TARGETS: dict[str, Any] = {
     "rough": rough_sweeps,
     "gamma": gamma_sweeps,
     "dim3": dim3_sweeps,
+    "waveform": waveform_sweeps,
 }
 
 
