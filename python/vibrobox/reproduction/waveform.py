@@ -124,13 +124,13 @@ def draw(ctx: Context, derived: Derived) -> None:
         g = same[same["V"] == v].sort_values("system.layers")
         colour = f"C{k}"
         axes[0].plot(g["system.layers"], g["lid_pressure_ref"], color=colour, lw=1,
-                     label=f"V = {v:.2f} m/s, parabolas")
+                     label=f"V = {v:.1f} m/s")
         axes[0].plot(g["system.layers"], g["lid_pressure"], color=colour, lw=1, ls="--",
-                     marker="o", ms=2.5, label=f"V = {v:.2f} m/s, sine")
+                     marker="o", ms=2.5)
     axes[0].set_xlabel("layers $n$")
     axes[0].set_ylabel("lid pressure P [N/m]")
-    axes[0].legend(frameon=False, fontsize=7)
-    axes[0].set_title("the same peak speed V")
+    axes[0].legend(fontsize=7, framealpha=0.85)
+    axes[0].set_title("solid: two parabolas; dashed: sine, same V", fontsize=9)
     for v in speeds:
         g = same[same["V"] == v].sort_values("system.layers")
         axes[1].plot(g["system.layers"], g["ratio"], lw=0.8, color=pyplot().cm.viridis(
@@ -139,7 +139,9 @@ def draw(ctx: Context, derived: Derived) -> None:
     axes[1].axhspan(0.85, 1.15, color="0.92")
     axes[1].set_xlabel("layers $n$")
     axes[1].set_ylabel("P(sine) / P(parabolas), same V")
-    axes[1].set_title("V = 0.8 … 2.4 m/s (dark to light)")
+    if speeds:
+        axes[1].set_title(f"V = {speeds[0]:.1f} … {speeds[-1]:.1f} m/s (dark to light)",
+                          fontsize=9)
     e = derived["waveform-exponents"]
     for (_, label), style in zip(RUNS, ("-", ":", "--")):
         t = _theta_p(e, label)
