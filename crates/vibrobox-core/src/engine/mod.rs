@@ -300,14 +300,19 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         conserved[V::DIM - 1] = cfg.boundary == BoundaryZ::Periodic && cfg.gravity == 0.0;
         remove_drift(&mut velocities, &conserved[..V::DIM], cfg.initial_speed);
         e.disks = positions.iter().zip(&velocities).map(|(&pos, &vel)| Disk { pos, vel, t: 0.0, omega: V::Spin::default() }).collect();
-        for (i, d) in e.disks.iter().enumerate() {
-            e.grid.insert(i, cell_at(&e.grid, d.pos));
-        }
-        for i in 0..e.n {
-            e.predict_all(i, NO_PARTNER as usize);
-        }
-        e.schedule_global();
+        e.start();
         Ok(e)
+    }
+
+    /// Files the placed particles into the grid and predicts everything at t = 0.
+    fn start(&mut self) {
+        for (i, d) in self.disks.iter().enumerate() {
+            self.grid.insert(i, cell_at(&self.grid, d.pos));
+        }
+        for i in 0..self.n {
+            self.predict_all(i, NO_PARTNER as usize);
+        }
+        self.schedule_global();
     }
 
     /// A new simulation at t = 0 (the piston at its lowest point) whose particles start in the
@@ -379,13 +384,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             disks.push(Disk { pos: p, vel, t: 0.0, omega: V::spin_from(&start.omega[spin * i..spin * (i + 1)]) });
         }
         e.disks = disks;
-        for (i, d) in e.disks.iter().enumerate() {
-            e.grid.insert(i, cell_at(&e.grid, d.pos));
-        }
-        for i in 0..e.n {
-            e.predict_all(i, NO_PARTNER as usize);
-        }
-        e.schedule_global();
+        e.start();
         if let Err(err) = e.check() {
             return refuse(format!("the state breaks an invariant of this box: {err}"));
         }
