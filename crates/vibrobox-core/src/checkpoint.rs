@@ -36,8 +36,9 @@ pub const MAGIC: &[u8; 16] = b"vibrobox-ckpt\0\0\0";
 /// Format of the header and payload; bumped whenever either changes (2: checksum, state struct;
 /// 3: the cell grid's wraps along y; 4: the velocity histograms and coarse-grained fields; 5:
 /// dilute boxes get cells taller than a diameter, so the same config has another grid, whose
-/// lists an older checkpoint does not hold; 6: 3D, snapshot frames with y, vy and the ω vector).
-pub const FORMAT: u32 = 6;
+/// lists an older checkpoint does not hold; 6: 3D, snapshot frames with y, vy and the ω vector;
+/// 7: the profiles' top and the warm-up's highest centre, for the open top).
+pub const FORMAT: u32 = 7;
 /// The version of vibrobox-core, which must match to read a checkpoint.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Bytes of the SHA-256 digest at the end.
@@ -79,6 +80,8 @@ pub mod raw {
         pub piston_momentum: f64,
         pub velocities: Option<VelocityHistograms>,
         pub coarse_fields: Option<Fields>,
+        pub profile_top: Option<f64>,
+        pub highest: f64,
     }
 
     /// Header + payload + checksum around an encoded state.
@@ -182,6 +185,8 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             piston_momentum: self.piston_momentum,
             velocities: self.velocities.clone(),
             coarse_fields: self.coarse_fields.clone(),
+            profile_top: self.profile_top,
+            highest: self.highest,
         }
     }
 
@@ -281,6 +286,22 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                 return refuse(format!("snapshot frame {k} does not hold {n} disks"));
             }
         }
+        // The open top's default profile range is the run's own (fixed at its first measured
+        // sample, or not yet): the fresh observers take the saved top before their shapes are
+        // compared. Any other config fixes the top itself.
+        let bottom = e.cfg.profile_bottom();
+        match (e.profile_top, s.profile_top) {
+            (Some(fresh), Some(saved)) if fresh.to_bits() == saved.to_bits() => {}
+            (Some(fresh), saved) => return refuse(format!("profile top {saved:?}, the config gives {fresh} m")),
+            (None, Some(saved)) if saved.is_finite() && saved > bottom => e.set_profile_top(saved),
+            (None, Some(saved)) => return refuse(format!("profile top {saved} m is not a finite height above {bottom} m")),
+            (None, None) => {}
+        }
+        let followed = e.profile_top.is_none() || e.cfg.profile_height.is_none() && e.cfg.boundary == crate::BoundaryZ::Piston;
+        if !(s.highest.is_finite() && followed || s.highest == f64::NEG_INFINITY) {
+            return refuse(format!("highest centre of the warm-up {} m in a box that does not follow it", s.highest));
+        }
+        e.highest = s.highest;
         s.measure.check_shape(&e.measure, c.samples).map_err(Error::Checkpoint)?;
         if !(s.lid_momentum.is_finite() && s.piston_momentum.is_finite()) {
             return refuse("wall momenta are not finite".into());

@@ -20,6 +20,12 @@ pub enum BoundaryZ {
     Walls,
     /// Periodic in z with period `height`.
     Periodic,
+    /// A piston below (either waveform, surface in [−A, 0]; amplitude 0 gives a static floor)
+    /// and an open top: no lid, the particles fly as high as they are thrown. `height` is the
+    /// top of the initial placement region and of the cell grid above the piston's highest
+    /// position; particles above it are in the grid's top row, which is open upwards. Needs
+    /// gravity > 0, which brings every particle back.
+    Piston,
 }
 
 /// How the piston moves (SPEC §1 and §6): the waveform of its drive.
@@ -112,9 +118,10 @@ pub struct EngineConfig {
     /// Tangential restitution of disk–side wall collisions (−1 = smooth, the default).
     #[serde(default = "smooth", skip_serializing_if = "is_smooth")]
     pub side_tangential_restitution: f64,
-    /// Lid height above the piston's highest position (piston-lid), or box height [m].
+    /// Lid height above the piston's highest position (piston-lid), or box height [m]; with the
+    /// open top (piston), the top of the initial placement region and of the cell grid.
     pub height: f64,
-    /// Piston peak-to-peak amplitude A [m] (piston-lid only; 0 = static floor).
+    /// Piston peak-to-peak amplitude A [m] (piston-lid and piston only; 0 = static floor).
     #[serde(default)]
     pub amplitude: f64,
     /// Piston frequency f [Hz].
@@ -158,6 +165,15 @@ pub struct EngineConfig {
     /// Number of height bins of the profiles.
     #[serde(default = "default_profile_bins")]
     pub profile_bins: usize,
+    /// Top of the profiles' height range z [m] (the same z as `height`: above the piston's
+    /// highest position); the range starts at the bottom of the box (the piston's lowest
+    /// position −A, or 0), and the velocity histograms' bands and the coarse-grained fields
+    /// share it. Absent (the default, omitted from the JSON): the lid, or the box's top; with
+    /// the open top (piston), the highest point any particle centre reached during the warm-up,
+    /// fixed at the first sample of the measurement. Given with another boundary, it must lie
+    /// in the box: above its bottom and at most `height`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile_height: Option<f64>,
     /// Number of blocks for standard errors.
     #[serde(default = "default_blocks")]
     pub blocks: usize,
@@ -348,6 +364,21 @@ fn tangential(key: &str, v: f64) -> Result<()> {
 }
 
 impl EngineConfig {
+    /// Whether a piston (or static floor, at amplitude 0) closes the box below: piston-lid or
+    /// the open top.
+    pub fn has_piston_boundary(&self) -> bool {
+        matches!(self.boundary, BoundaryZ::PistonLid | BoundaryZ::Piston)
+    }
+
+    /// The bottom of the profiles' height range z [m]: the piston's lowest position, or 0.
+    pub fn profile_bottom(&self) -> f64 {
+        if self.has_piston_boundary() {
+            -self.amplitude
+        } else {
+            0.0
+        }
+    }
+
     /// Whether the box has side walls along x or y.
     pub fn has_side_walls(&self) -> bool {
         self.boundary_x == BoundarySide::Walls || self.boundary_y == BoundarySide::Walls
@@ -412,6 +443,7 @@ impl EngineConfig {
             phase_bins: 32,
             snapshot_times: vec![],
             profile_bins: 50,
+            profile_height: None,
             blocks: 20,
             watchdog_events: default_watchdog_events(),
             watchdog_seconds: default_watchdog_seconds(),
@@ -573,8 +605,8 @@ impl EngineConfig {
         }
         non_negative("amplitude", self.amplitude, "m")?;
         non_negative("frequency", self.frequency, "Hz")?;
-        if self.boundary != BoundaryZ::PistonLid && self.amplitude != 0.0 {
-            return Err(Error::config("amplitude", self.amplitude, "must be 0 unless boundary is piston-lid"));
+        if !self.has_piston_boundary() && self.amplitude != 0.0 {
+            return Err(Error::config("amplitude", self.amplitude, "must be 0 unless boundary is piston-lid or piston"));
         }
         if self.amplitude > 0.0 && self.frequency <= 0.0 {
             return Err(Error::config("frequency", self.frequency, "must be > 0 Hz when amplitude > 0"));
@@ -593,6 +625,34 @@ impl EngineConfig {
                 if self.height < 3.0 * self.diameter {
                     return Err(Error::config("height", self.height, "must be at least 3 diameters when periodic in z"));
                 }
+            }
+            BoundaryZ::Piston => {
+                if self.height < self.diameter {
+                    return Err(Error::config(
+                        "height",
+                        self.height,
+                        &format!(
+                            "the top of the initial placement region must be at least one diameter ({} m) above the piston's highest point",
+                            self.diameter
+                        ),
+                    ));
+                }
+                // Without gravity nothing brings a particle back through the open top.
+                if !(self.gravity > 0.0) {
+                    return Err(Error::config("gravity", self.gravity, "must be > 0 m/s^2 when boundary is piston (an open top)"));
+                }
+            }
+        }
+        if let Some(top) = self.profile_height {
+            let bottom = self.profile_bottom();
+            let highest = if self.boundary == BoundaryZ::Piston { f64::INFINITY } else { self.height };
+            if !(top.is_finite() && top > bottom && top <= highest) {
+                let allowed = if self.boundary == BoundaryZ::Piston {
+                    format!("must be a finite height above the bottom of the box, z = {bottom} m")
+                } else {
+                    format!("must lie in the box: above its bottom, z = {bottom} m, and at most its height {} m", self.height)
+                };
+                return Err(Error::config("profile_height", top, &allowed));
             }
         }
         self.pair_law.validate("pair_law")?;
@@ -671,7 +731,7 @@ impl EngineConfig {
             return Err(Error::config("snapshot_times", t, "snapshot times must be finite and >= 0 s"));
         }
         // Do the disks fit? Area (volume) fraction in the region they may occupy at t = 0.
-        let span = self.height + if self.boundary == BoundaryZ::PistonLid { self.amplitude } else { 0.0 };
+        let span = self.height + if self.has_piston_boundary() { self.amplitude } else { 0.0 };
         if self.dimensions == 3 {
             let d3 = self.diameter * self.diameter * self.diameter;
             let phi = self.particles as f64 * std::f64::consts::PI / 6.0 * d3 / (self.width * self.depth * span);

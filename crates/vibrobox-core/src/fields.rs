@@ -128,6 +128,12 @@ impl Fields {
         Some(iz as usize * self.nx + ix)
     }
 
+    /// Moves the top of the grid to `z_hi` [m], the cells the same in number (before any
+    /// measured sample: the open top's range is fixed at the first one).
+    pub fn set_height_range(&mut self, z_hi: f64) {
+        self.cell_z = (z_hi - self.z_lo) / self.nz as f64;
+    }
+
     /// Feeds one sample of the measurement: every particle's (position, velocity), the block
     /// of the window it falls in and its piston phase bin (None without phase bins).
     pub fn sample<V: Vector>(&mut self, block: usize, phase_bin: Option<usize>, states: impl Iterator<Item = (V, V)>) {

@@ -242,6 +242,12 @@ impl Measurement {
         }
     }
 
+    /// Moves the top of the profiles' range to `z_hi` [m], the bins the same in number (before
+    /// anything was profiled: the open top's range is fixed at the first measured sample).
+    pub fn set_height_range(&mut self, z_hi: f64) {
+        self.bin_h = (z_hi - self.z_lo) / self.bins as f64;
+    }
+
     /// The index of the block that time `t` falls in, if it lies in the window (the observers
     /// with block sums of their own file their samples by it).
     #[inline]

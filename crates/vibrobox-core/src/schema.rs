@@ -112,6 +112,13 @@ pub const OBSERVABLES: &[Observable] = &[
     obs(Summary, Count, "cell_crossings", "", "cell crossings since t = 0"),
     obs(Summary, Count, "stale_events", "", "pair events found stale since t = 0"),
     obs(Summary, Value, "simulated_seconds", "s", "the engine's clock"),
+    obs(
+        Summary,
+        Value,
+        "profile_height",
+        "m",
+        "top z of the profiles' range: output.profile_height, else the lid (box top), or with boundary.z = piston the highest centre of the warm-up",
+    ),
     obs(Counters, Count, "events", "", "events processed since t = 0, of every kind"),
     obs(Counters, Count, "collisions", "", "collisions since t = 0 (pair, piston, lid and side walls)"),
     obs(Counters, Count, "pair_collisions", "", "disk-disk collisions since t = 0"),

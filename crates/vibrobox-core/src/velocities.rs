@@ -152,6 +152,12 @@ impl VelocityHistograms {
         }
     }
 
+    /// Moves the top of the height bands to `z_hi` [m], the bands the same in number (before
+    /// any measured sample: the open top's range is fixed at the first one).
+    pub fn set_height_range(&mut self, z_hi: f64) {
+        self.band_h = (z_hi - self.z_lo) / self.bands as f64;
+    }
+
     /// Number of dimensions.
     pub fn dimensions(&self) -> usize {
         self.dims

@@ -50,6 +50,9 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                 if z > top + tol {
                     return fail(format!("disk {i} above the lid by {:.3e} m", z - top));
                 }
+            }
+            // The piston (or floor) closes every box not periodic in z, the open top's too.
+            if self.period_z.is_none() {
                 let floor = piston + self.radius;
                 if z < floor - tol - depth {
                     return fail(format!("disk {i} below the piston by {:.3e} m", floor - z));

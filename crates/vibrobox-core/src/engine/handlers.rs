@@ -174,6 +174,9 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let (m, g) = (self.mass, self.gravity);
         let half_inertia = 0.5 * V::INERTIA_Q * m * self.radius * self.radius;
         let measuring = t >= self.measure.start && t < self.measure.end;
+        if measuring && self.profile_top.is_none() {
+            self.fix_profile_top();
+        }
         let phase = match self.bottom {
             Bottom::Piston(p) => p.phase(t),
             _ => 0.0,
@@ -227,6 +230,29 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         self.counters.samples += 1;
         self.next_sample += 1;
         self.schedule_global();
+    }
+
+    /// The open top's default profile range, fixed at the first measured sample: up to the
+    /// highest point any particle centre reached in the warm-up (each disk's flight still under
+    /// way is counted up to the warm-up's end). The profiles, the velocity histograms' bands and
+    /// the coarse-grained fields take it; none of them has counted anything yet.
+    pub(crate) fn fix_profile_top(&mut self) {
+        for i in 0..self.n {
+            self.follow_highest(i, self.measure.start);
+        }
+        self.set_profile_top(self.highest);
+    }
+
+    /// Sets the top of the profiles' range, shared by the observers that bin by height.
+    pub(crate) fn set_profile_top(&mut self, top: f64) {
+        self.profile_top = Some(top);
+        self.measure.set_height_range(top);
+        if let Some(h) = self.velocities.as_mut() {
+            h.set_height_range(top);
+        }
+        if let Some(f) = self.coarse_fields.as_mut() {
+            f.set_height_range(top);
+        }
     }
 
     pub(super) fn on_snapshot(&mut self) {

@@ -226,6 +226,12 @@ pub struct Engine<C: Calendar = TournamentTree, V: Vector = Vec2> {
     pub(crate) coarse_fields: Option<Fields>,
     pub(crate) lid_momentum: f64,
     pub(crate) piston_momentum: f64,
+    /// The top of the profiles' range [m]; `None` while the open top's default is still being
+    /// measured (the highest centre of the warm-up, `highest`).
+    pub(crate) profile_top: Option<f64>,
+    /// The highest point any particle centre reached so far in the warm-up [m] (−∞ when
+    /// `profile_top` is fixed from the start: then it is not followed).
+    pub(crate) highest: f64,
     pub(crate) trace: Option<Vec<(f64, EventKind)>>,
 }
 
@@ -257,7 +263,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(cfg.seed);
         let (width, depth) = (cfg.width, cfg.depth);
         let region = match cfg.boundary {
-            BoundaryZ::PistonLid => Region3 {
+            BoundaryZ::PistonLid | BoundaryZ::Piston => Region3 {
                 width,
                 depth,
                 z_lo: -cfg.amplitude + radius + start_gap(cfg),
@@ -352,6 +358,8 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         // Where a centre may be at t = 0, the piston at its lowest point.
         let (z_lo, z_hi) = match cfg.boundary {
             BoundaryZ::PistonLid => (-cfg.amplitude + r, cfg.height - r),
+            // No lid: a particle may start anywhere above the piston.
+            BoundaryZ::Piston => (-cfg.amplitude + r, f64::INFINITY),
             BoundaryZ::Walls => (r, cfg.height - r),
             BoundaryZ::Periodic => (f64::NEG_INFINITY, f64::INFINITY),
         };
@@ -397,16 +405,22 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     pub(crate) fn skeleton(cfg: EngineConfig) -> Self {
         let n = cfg.particles;
         let radius = 0.5 * cfg.diameter;
+        // The open top's grid is the piston-lid box's without the lid: its top row is open
+        // upwards (`CellGrid` faces), so a particle thrown above `height` stays in that row and
+        // never crosses out of it; it comes back down through the row's lower face.
         let (z_min, span) = match cfg.boundary {
-            BoundaryZ::PistonLid => (-cfg.amplitude, cfg.height + cfg.amplitude),
+            BoundaryZ::PistonLid | BoundaryZ::Piston => (-cfg.amplitude, cfg.height + cfg.amplitude),
             BoundaryZ::Walls | BoundaryZ::Periodic => (0.0, cfg.height),
         };
         let bottom = match cfg.boundary {
-            BoundaryZ::PistonLid if cfg.amplitude > 0.0 => Bottom::Piston(Drive::new(cfg.waveform, cfg.amplitude, cfg.frequency)),
-            BoundaryZ::PistonLid | BoundaryZ::Walls => Bottom::Floor(radius),
+            BoundaryZ::PistonLid | BoundaryZ::Piston if cfg.amplitude > 0.0 => {
+                Bottom::Piston(Drive::new(cfg.waveform, cfg.amplitude, cfg.frequency))
+            }
+            BoundaryZ::PistonLid | BoundaryZ::Piston | BoundaryZ::Walls => Bottom::Floor(radius),
             BoundaryZ::Periodic => Bottom::Open,
         };
         let periodic = cfg.boundary == BoundaryZ::Periodic;
+        let open_top = cfg.boundary == BoundaryZ::Piston;
         let three_d = V::DIM == 3;
         let rough = |beta: f64| Roughness { beta, q: V::INERTIA_Q };
         let piston_wall = Wall {
@@ -428,7 +442,10 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         };
         let mut walls = [None; 6];
         if !periodic {
-            (walls[WallId::Piston as usize], walls[WallId::Lid as usize]) = (Some(piston_wall), Some(lid_wall));
+            walls[WallId::Piston as usize] = Some(piston_wall);
+        }
+        if !periodic && !open_top {
+            walls[WallId::Lid as usize] = Some(lid_wall);
         }
         let mut side_axes = Vec::new();
         let side_law = cfg.side_law.unwrap_or(cfg.pair_law);
@@ -455,17 +472,21 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let cross_section = if three_d { cfg.width * cfg.depth } else { cfg.width };
         let end = cfg.warmup_seconds + cfg.measure_seconds;
         let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
-        let measure =
-            Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cross_section);
+        // The profiles' range: up to `profile_height` when given, else the box's top; the open
+        // top's default is fixed at the first measured sample (`fix_profile_top`), until then
+        // the grid's top stands in (nothing is profiled during the warm-up).
+        let profile_top = if open_top { cfg.profile_height } else { Some(cfg.profile_height.unwrap_or(z_min + span)) };
+        let z_hi = profile_top.unwrap_or(z_min + span);
+        let measure = Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_hi, cfg.profile_bins, phase_bins, cross_section);
         let period_z = periodic.then_some(cfg.height);
         let dims = cfg.dimensions as usize;
         let velocities = cfg.velocity_histograms.then(|| {
             let (bins, bands, blocks) = (cfg.velocity_bins, cfg.velocity_bands, cfg.blocks);
-            VelocityHistograms::new(dims, bins, bands, z_min, z_min + span, period_z, blocks, 0.5 * cfg.warmup_seconds)
+            VelocityHistograms::new(dims, bins, bands, z_min, z_hi, period_z, blocks, 0.5 * cfg.warmup_seconds)
         });
         let coarse_fields = (cfg.fields.len() == 2).then(|| {
             let (w, depth, m) = (cfg.width, cfg.depth, cfg.mass);
-            Fields::new(dims, cfg.fields[0], cfg.fields[1], w, depth, z_min, z_min + span, period_z, m, cfg.blocks, phase_bins)
+            Fields::new(dims, cfg.fields[0], cfg.fields[1], w, depth, z_min, z_hi, period_z, m, cfg.blocks, phase_bins)
         });
         // + 0.0 turns −0.0 into +0.0: the calendar orders times by their bits.
         let mut snapshot_times: Vec<f64> = cfg.snapshot_times.iter().map(|t| t + 0.0).collect();
@@ -487,7 +508,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             narrow_z: periodic && grid.nz < 4,
             skip_partner: !all_pairs && (closed_x || grid.nx >= 4) && (!three_d || closed_y || grid.ny >= 4) && (!periodic || grid.nz >= 4),
             period_z,
-            lid_contact: (!periodic).then_some(cfg.height - radius),
+            lid_contact: (!periodic && !open_top).then_some(cfg.height - radius),
             bottom,
             pair_law: cfg.pair_law,
             pair_rough: rough(cfg.pair_tangential_restitution),
@@ -513,6 +534,8 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             coarse_fields,
             lid_momentum: 0.0,
             piston_momentum: 0.0,
+            profile_top,
+            highest: f64::NEG_INFINITY,
             trace: None,
             cfg,
         }

@@ -71,6 +71,10 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                 Kind::Value if o.name == "simulated_seconds" => {
                     out.insert(o.name.to_string(), self.now);
                 }
+                // NaN while the open top's default is still being measured (the warm-up).
+                Kind::Value if o.name == "profile_height" => {
+                    out.insert(o.name.to_string(), self.profile_top.unwrap_or(f64::NAN));
+                }
                 Kind::Value => debug_assert!(out.contains_key(o.name), "{}", o.name),
             }
         }

@@ -54,14 +54,19 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let (dr, dv) = (pa - pb, va - vb);
         // The periodic image is the one nearest *now* (where the grid found the partner), not
         // at tr, which may lie long before now. Gravity cancels in the relative motion.
-        let shift = self.image_shift(dr + dv.scale(self.now - tr));
-        let d0 = dr - shift;
+        let now_sep = dr + dv.scale(self.now - tr);
+        let d0 = dr - self.image_shift(now_sep);
         let mut t = toi_disk_disk(d0, dv, self.sigma);
         // Where the block of cells can hold more than one image of a partner — the twin's single
         // cell, or a box fewer than four cells across — the neighbouring images are predicted
         // too. Each disk stays in its cell (within one period) between its events, so the
-        // separation moves by less than two periods: images up to two away suffice.
+        // separation moves by less than two periods: images up to two away suffice. Each image
+        // is taken out of the separation as one whole number of periods, `L × (m + k)`, the
+        // expression a grid that finds the partner nearer to its contact uses for the same
+        // image: the twin then predicts the same bits even when the image nearest now is not the
+        // one that collides (long flights, as above an open top).
         if self.narrow_x || self.narrow_y || self.narrow_z {
+            let m = self.image_counts(now_sep);
             let kx_max = if self.narrow_x { 2 } else { 0 };
             let ky_max = if self.narrow_y { 2 } else { 0 };
             let kz_max = if self.narrow_z { 2 } else { 0 };
@@ -70,8 +75,9 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                 for ky in -ky_max..=ky_max {
                     for kz in -kz_max..=kz_max {
                         if (kx, ky, kz) != (0, 0, 0) {
-                            let image: V = from_axes([kx as f64 * self.width, ky as f64 * self.depth, kz as f64 * hz]);
-                            t = earlier(t, toi_disk_disk(d0 + image, dv, self.sigma));
+                            let (mx, my, mz) = (m[0] + kx as f64, m[1] + ky as f64, m[2] + kz as f64);
+                            let shift: V = from_axes([self.width * mx, self.depth * my, hz * mz]);
+                            t = earlier(t, toi_disk_disk(dr - shift, dv, self.sigma));
                         }
                     }
                 }

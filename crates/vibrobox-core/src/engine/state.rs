@@ -96,6 +96,9 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     /// Brings disk i's stored state to time t (its local clock catches up) and wraps it into
     /// the box.
     pub(super) fn rebase(&mut self, i: usize, t: f64) {
+        if self.profile_top.is_none() {
+            self.follow_highest(i, t);
+        }
         let d = &mut self.disks[i];
         let (mut p, v) = d.at(t, self.gravity);
         // The cell is kept right by the crossing events; only the periodic wraps they counted
@@ -111,6 +114,28 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         d.pos = p;
         d.vel = v;
         d.t = t;
+    }
+
+    /// Raises `highest` to the highest point of disk i's flight from its local time to `t`,
+    /// cut at the end of the warm-up: the apex of the parabola when it lies inside, else the
+    /// higher end. Called whenever a trajectory is about to change, and for every disk when
+    /// the warm-up's default profile top is fixed, so every flight of the warm-up is counted
+    /// exactly once (only the open top, `BoundaryZ::Piston`, which has gravity > 0).
+    pub(super) fn follow_highest(&mut self, i: usize, t: f64) {
+        let d = self.disks[i];
+        let end = t.min(self.measure.start);
+        if d.t > end {
+            return;
+        }
+        let (z0, vz0, g) = (d.pos.z(), d.vel.z(), self.gravity);
+        let top = if vz0 <= 0.0 {
+            z0
+        } else if d.t + vz0 / g < end {
+            z0 + 0.5 * vz0 * vz0 / g
+        } else {
+            d.at(end, g).0.z()
+        };
+        self.highest = self.highest.max(top);
     }
 
     #[inline]
@@ -140,6 +165,30 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             }
         }
         s
+    }
+
+    /// The whole numbers of periods (x, y, z; 0 along an axis without images) that
+    /// [`Self::image_shift`] takes out of `d`.
+    #[inline]
+    pub(super) fn image_counts(&self, d: V) -> [f64; 3] {
+        let mut m = [0.0; 3];
+        let dx = d.axis(0);
+        if dx.abs() > self.half_width {
+            m[0] = (dx / self.width).round();
+        }
+        if V::DIM == 3 {
+            let dy = d.axis(1);
+            if dy.abs() > self.half_depth {
+                m[1] = (dy / self.depth).round();
+            }
+        }
+        if let Some(h) = self.period_z {
+            let dz = d.z();
+            if dz.abs() > 0.5 * h {
+                m[2] = (dz / h).round();
+            }
+        }
+        m
     }
 
     /// Minimum-image separation.
