@@ -34,7 +34,7 @@ from vibrobox.config import Config
 from vibrobox.io.vtk import Frames
 
 __all__ = ["COLORS", "PROJECTIONS", "MovieError", "Projection", "Scene", "ffmpeg_available",
-           "frame_png", "render_movie"]
+           "frame_png", "render_movie", "view_top"]
 
 #: The ways disks can be coloured.
 COLORS: tuple[str, ...] = ("speed", "species", "rotation", "id")
@@ -95,22 +95,32 @@ class _Box:
     width: float
     diameter: float
     bottom: float  # lowest height shown (the piston's lowest position, or the floor)
-    top: float  # highest height shown (the lid, or the top of the box)
+    top: float  # highest height shown (the lid, the top of the box, or above an open top)
     boundary: str
     period: float | None
     lid: float | None
 
 
-def _box(cfg: Config, projection: Projection) -> _Box:
+def _box(cfg: Config, projection: Projection, top_shown: float | None = None) -> _Box:
     r = cfg.resolved
     if projection.walls:
         bottom = -r.amplitude if r.has_piston else 0.0
-        top = r.height
+        top = r.height if top_shown is None else top_shown
     else:  # the top view: across and deep; the depth of a 3D box, else the width
         bottom, top = 0.0, float(getattr(cfg.system, "depth", None) or cfg.system.width)
     return _Box(width=cfg.system.width, diameter=cfg.system.diameter, bottom=bottom, top=top,
                 boundary=cfg.boundary.z, period=r.period,
-                lid=None if cfg.boundary.z == "periodic" else r.height)
+                lid=r.height if cfg.boundary.z in ("piston-lid", "walls") else None)
+
+
+def view_top(cfg: Config, frames: Frames) -> float | None:
+    """How high the side view reaches above an open top (boundary.z = piston): a diameter
+    above the highest centre of any frame, and no lower than ``boundary.height``, so no disk
+    leaves the picture; None for a box with a lid or a top (its view ends there)."""
+    if cfg.boundary.z != "piston":
+        return None
+    highest = max((float(np.nanmax(f["z"])) for f in frames if len(f["z"])), default=-math.inf)
+    return max(cfg.resolved.height, highest + cfg.system.diameter)
 
 
 def _color_scale(frames: Frames, color: str) -> float:
@@ -141,10 +151,13 @@ class Scene:
             rounded to multiples of 16, as video encoders want). A very tall box is drawn
             narrower, so the picture is at most ``max_height_px`` high.
         particles: number of disks (one species today).
+        top: the highest height shown in the side view [m] (:func:`view_top`, for an open
+            top); None: the lid, or the top of the box.
     """
 
     def __init__(self, cfg: Config, projection: Projection, color: str, scale: float, *,
-                 width_px: int = 1280, max_height_px: int = 1080, dpi: int = 100) -> None:
+                 width_px: int = 1280, max_height_px: int = 1080, dpi: int = 100,
+                 top: float | None = None) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.collections import EllipseCollection
         from matplotlib.colors import Normalize
@@ -154,7 +167,7 @@ class Scene:
         if color not in COLORS:
             raise MovieError(f"unknown colour {color!r}; allowed: {', '.join(COLORS)}")
         self.cfg, self.projection, self.color = cfg, projection, color
-        box = self.box = _box(cfg, projection)
+        box = self.box = _box(cfg, projection, top)
         n = cfg.resolved.particles
         pad = max(0.04 * (box.top - box.bottom), 0.5 * box.diameter)
         # Across, exactly the period [0, L]: the axes clip the disks' images at its edges.
@@ -190,10 +203,11 @@ class Scene:
         if projection.walls and box.boundary != "periodic":
             self.piston = Rectangle((self.xlim[0], self.ylim[0]), self.xlim[1] - self.xlim[0],
                                     0.0, color=_PISTON_COLOUR, zorder=3)
-            self.lid = Rectangle((self.xlim[0], box.top), self.xlim[1] - self.xlim[0],
-                                 self.ylim[1] - box.top, color=_LID_COLOUR, zorder=3)
             ax.add_patch(self.piston)
-            ax.add_patch(self.lid)
+            if box.lid is not None:  # an open top has none
+                self.lid = Rectangle((self.xlim[0], box.top), self.xlim[1] - self.xlim[0],
+                                     self.ylim[1] - box.top, color=_LID_COLOUR, zorder=3)
+                ax.add_patch(self.lid)
         elif projection.walls:
             for z in (0.0, box.top):  # a box periodic in z: its period, dotted
                 ax.axhline(z, color="0.6", lw=0.8, ls=":", zorder=1)
@@ -308,7 +322,8 @@ def frame_png(run_dir: str | Path, out: str | Path, frame: int = -1, *,
 
     cfg, frames = _open_run(run_dir)
     proj = _projection(projection)
-    scene = Scene(cfg, proj, color, _color_scale(frames, color), width_px=width_px)
+    scene = Scene(cfg, proj, color, _color_scale(frames, color), width_px=width_px,
+                  top=view_top(cfg, frames))
     k = frame % len(frames)
     pixels = scene.draw(frames[k], k, len(frames))
     out = Path(out)
@@ -351,7 +366,8 @@ def render_movie(run_dir: str | Path, out: str | Path | None = None, *, color: s
         raise MovieError(f"'{path}': a movie is .mp4 or .gif")
     if path.suffix.lower() == ".mp4" and not have_ffmpeg:
         path = path.with_suffix(".gif")
-    scene = Scene(cfg, proj, color, _color_scale(frames, color), width_px=width_px)
+    scene = Scene(cfg, proj, color, _color_scale(frames, color), width_px=width_px,
+                  top=view_top(cfg, frames))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}-{secrets.token_hex(4)}{path.suffix}")
     total = len(frames)

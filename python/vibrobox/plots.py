@@ -90,7 +90,7 @@ def profiles(source: Result | str | Path, ax: Axes | Sequence[Axes] | None = Non
              quantities: Sequence[str] = ("density", "kinetic_energy")) -> Figure:
     """The time-averaged height profiles of a run: each quantity (a column of
     profiles.parquet) across, height z up, one panel each; the piston's range and the lid
-    marked.
+    marked (an open top has no lid: nothing is drawn there).
 
     Args:
         source: a :class:`Result` or a run directory.
@@ -112,7 +112,7 @@ def profiles(source: Result | str | Path, ax: Axes | Sequence[Axes] | None = Non
         if r.has_piston:
             a.axhspan(-r.amplitude, 0.0, color="0.85", zorder=0,
                       label="piston's stroke")
-        if cfg.boundary.z != "periodic":
+        if cfg.boundary.z in ("piston-lid", "walls"):
             a.axhline(r.height, color="0.3", lw=1.2, label="lid" if r.has_piston else
                       "top wall")
         a.grid(alpha=0.3)
@@ -159,7 +159,7 @@ def snapshot(source: str | Path, frame: int = -1, *, color: str = "speed",
              projection: str = "xz", width_px: int = 1280) -> Figure:
     """One snapshot of a run directory, drawn as the movie draws it (:mod:`vibrobox.movie`):
     disks to scale, the walls at their heights, time and phase, periodic images."""
-    from vibrobox.movie import PROJECTIONS, MovieError, Scene, _color_scale, _open_run
+    from vibrobox.movie import PROJECTIONS, MovieError, Scene, _color_scale, _open_run, view_top
 
     try:
         cfg, frames = _open_run(source)
@@ -167,7 +167,7 @@ def snapshot(source: str | Path, frame: int = -1, *, color: str = "speed",
             raise MovieError(f"unknown projection {projection!r}; allowed: "
                              f"{', '.join(PROJECTIONS)}")
         scene = Scene(cfg, PROJECTIONS[projection], color, _color_scale(frames, color),
-                      width_px=width_px)
+                      width_px=width_px, top=view_top(cfg, frames))
         k = frame % len(frames)
         scene.update(frames[k], k, len(frames))
     except MovieError as exc:
@@ -324,8 +324,10 @@ def fields(source: Result | str | Path, ax: Axes | None = None, *,
     cfg = result.config
     r = cfg.resolved
     nx, nz = grid
-    z_lo = -r.amplitude if cfg.boundary.z == "piston-lid" else 0.0
-    width, top = cfg.system.width, r.height
+    from vibrobox.result import profile_range
+
+    z_lo, top = profile_range(cfg, result.summary)
+    width = cfg.system.width
     depth = r.depth if r.dimensions == 3 and r.depth is not None else 1.0
     volume = width / nx * (top - z_lo) / nz * depth
     table = result.fields
@@ -415,7 +417,7 @@ def fields(source: Result | str | Path, ax: Axes | None = None, *,
         a.axhspan(z_lo, 0.0, facecolor="none", edgecolor="0.6", hatch="//", lw=0.0,
                   zorder=2, label="piston's stroke")
         a.axhline(0.0, color="0.6", lw=0.8, zorder=2)
-    if cfg.boundary.z != "periodic":
+    if cfg.boundary.z in ("piston-lid", "walls"):
         a.axhline(top, color="0.2", lw=2.5, zorder=2, label="lid" if r.has_piston else
                   "top wall")
     a.set_xlim(0.0, width)

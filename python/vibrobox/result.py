@@ -17,6 +17,7 @@ from vibrobox.config import Config
 from vibrobox.io.writers import write_result
 
 __all__ = ["Result", "RunDirectoryError", "field_frame", "load_run", "profile_frames",
+           "profile_range",
            "py_scalar", "snapshot_dict", "timeseries_frame", "velocity_frame"]
 
 
@@ -269,7 +270,7 @@ def load_run(run_dir: str | Path, *, snapshots: bool = True) -> Result:
     if cfg.output.fields is not None:
         fields = _read(d / "fields.parquet", "a Parquet table", pd.read_parquet)
         fields_phase = _read(d / "fields_phase.parquet", "a Parquet table", pd.read_parquet)
-        _check_fields(d, fields, fields_phase, cfg)
+        _check_fields(d, fields, fields_phase, cfg, profile_range(cfg, summary))
     counters = {name: int(summary[name]) for name in counter_names()
                 if isinstance(summary.get(name), int)}
     final_state = None
@@ -336,15 +337,33 @@ def _check_velocities(path: Path, table: pd.DataFrame, cfg: Config) -> None:
         raise refuse(f"row {int(np.argmin(same))}: the density is not count / (samples x width)")
 
 
+def profile_range(cfg: Config, summary: Mapping[str, Any]) -> tuple[float, float]:
+    """The height range [z_lo, z_hi] of a run's profiles, velocity bands and fields [m]: from
+    the bottom of the box (the piston's lowest position, or the floor) to
+    ``output.profile_height``, else the lid (the box's top). The open top's default is the
+    highest centre of the warm-up, which the engine reports as ``profile_height`` in the
+    summary; until the measurement begins (a run stopped in its warm-up) the grid's top,
+    ``boundary.height``, stands in, as in the engine."""
+    r = cfg.resolved
+    z_lo = -r.amplitude if cfg.boundary.z in ("piston-lid", "piston") else 0.0
+    top = cfg.output.profile_height
+    if top is None and cfg.boundary.z == "piston":
+        reported = summary.get("profile_height")
+        if isinstance(reported, (int, float)) and math.isfinite(reported):
+            top = float(reported)
+    return z_lo, r.height if top is None else top
+
+
 def _check_fields(d: Path, fields: pd.DataFrame, fields_phase: pd.DataFrame,
-                  cfg: Config) -> None:
+                  cfg: Config, z_range: tuple[float, float]) -> None:
     """fields.parquet and fields_phase.parquet are the tables their config takes: the
-    columns, one row per cell (and phase bin), the cell centres of the config's grid."""
+    columns, one row per cell (and phase bin), the cell centres of the config's grid over the
+    profiles' range ``z_range``."""
     r = cfg.resolved
     quantities = field_quantities(r.dimensions)
     nx, nz = cfg.output.fields or (0, 0)
-    z_lo = -r.amplitude if cfg.boundary.z == "piston-lid" else 0.0
-    span = r.height - z_lo
+    z_lo, z_hi = z_range
+    span = z_hi - z_lo
     cell = np.arange(nx * nz)
     x = (cell % nx + 0.5) * (cfg.system.width / nx)
     z = z_lo + (cell // nx + 0.5) * (span / nz)

@@ -78,17 +78,26 @@ enum Kind {
     SinePiston,
     Walls,
     Periodic,
+    /// A piston (either waveform, drawn from the seed) and an open top (`BoundaryZ::Piston`).
+    OpenTop,
 }
 
 impl Kind {
     /// Whether the floor is a moving piston.
     fn moves(self) -> bool {
-        matches!(self, Kind::Piston | Kind::SinePiston)
+        matches!(self, Kind::Piston | Kind::SinePiston | Kind::OpenTop)
     }
 }
 
 fn kind() -> impl Strategy<Value = Kind> {
-    prop_oneof![Just(Kind::StaticFloor), Just(Kind::Piston), Just(Kind::SinePiston), Just(Kind::Walls), Just(Kind::Periodic)]
+    prop_oneof![
+        Just(Kind::StaticFloor),
+        Just(Kind::Piston),
+        Just(Kind::SinePiston),
+        Just(Kind::Walls),
+        Just(Kind::Periodic),
+        Just(Kind::OpenTop)
+    ]
 }
 
 fn law() -> impl Strategy<Value = Restitution> {
@@ -181,7 +190,8 @@ fn config_in(geometry: impl Strategy<Value = Geometry>) -> impl Strategy<Value =
                     diameter: g.diameter,
                     mass: 3e-5,
                     width: g.width,
-                    gravity,
+                    // The open top needs gravity > 0 to bring the disks back.
+                    gravity: if g.kind == Kind::OpenTop { gravity.abs().max(0.5) } else { gravity },
                     boundary_x: if side_walls { BoundarySide::Walls } else { BoundarySide::Periodic },
                     boundary_y: BoundarySide::Periodic,
                     side_law: side_walls.then_some(pair),
@@ -190,11 +200,16 @@ fn config_in(geometry: impl Strategy<Value = Geometry>) -> impl Strategy<Value =
                         Kind::StaticFloor | Kind::Piston | Kind::SinePiston => BoundaryZ::PistonLid,
                         Kind::Walls => BoundaryZ::Walls,
                         Kind::Periodic => BoundaryZ::Periodic,
+                        Kind::OpenTop => BoundaryZ::Piston,
                     },
                     height: g.height,
                     amplitude: g.amplitude,
                     frequency: g.frequency,
-                    waveform: if g.kind == Kind::SinePiston { Waveform::Sine } else { Waveform::TwoParabola },
+                    waveform: if g.kind == Kind::SinePiston || g.kind == Kind::OpenTop && seed % 8 >= 4 {
+                        Waveform::Sine
+                    } else {
+                        Waveform::TwoParabola
+                    },
                     pair_law: pair,
                     piston_law: piston,
                     lid_law: lid,
@@ -211,6 +226,9 @@ fn config_in(geometry: impl Strategy<Value = Geometry>) -> impl Strategy<Value =
                     // as the runs below step (bug D: `step()` with nothing left to happen panics).
                     snapshot_times: snaps.iter().map(|s| s * end).chain([2.0 * end]).collect(),
                     profile_bins,
+                    // One open top in three cuts its profiles at the top of the grid; the others
+                    // take the warm-up's highest centre.
+                    profile_height: (g.kind == Kind::OpenTop && seed % 3 == 0).then_some(g.height),
                     blocks,
                     watchdog_events: WATCHDOG_EVENTS,
                     watchdog_seconds: 1e-9,
@@ -342,11 +360,15 @@ fn check_observers(e: &Engine) -> Result<(), String> {
         }
     }
     if let Some(f) = e.field_table() {
-        let span = cfg.height + if cfg.boundary == BoundaryZ::PistonLid { cfg.amplitude } else { 0.0 };
+        // The fields cover the profiles' range, [bottom, profile_height]; above an open top's
+        // range disks are counted nowhere.
+        let span = e.summary()["profile_height"] - cfg.profile_bottom();
         let volume = cfg.width / cfg.fields[0] as f64 * span / cfg.fields[1] as f64;
         let density = f.column("density").expect("a density column");
         let total: f64 = density.iter().map(|d| d * volume).sum();
-        if !total.is_nan() && (total - cfg.particles as f64).abs() > 1e-9 * cfg.particles as f64 {
+        let n = cfg.particles as f64;
+        let open = cfg.boundary == BoundaryZ::Piston;
+        if !total.is_nan() && ((total - n).abs() > 1e-9 * n && !open || open && total > n * (1.0 + 1e-9)) {
             return Err(format!("the fields hold {total} disks, not {}", cfg.particles));
         }
     }
@@ -392,7 +414,7 @@ fn elastic_config() -> impl Strategy<Value = EngineConfig> {
             c.pair_tangential_restitution = a;
             c.piston_tangential_restitution = b;
             c.lid_tangential_restitution = d;
-            if c.boundary == BoundaryZ::PistonLid {
+            if c.has_piston_boundary() {
                 // The height was chosen for the piston's stroke: keep it as a static box.
                 c.height += c.amplitude;
                 c.amplitude = 0.0;
@@ -448,7 +470,7 @@ enum Mutation {
     Law(usize, Restitution),
 }
 
-const F64_FIELDS: usize = 19;
+const F64_FIELDS: usize = 20;
 
 fn set_f64(c: &mut EngineConfig, field: usize, v: f64) {
     match field {
@@ -474,6 +496,7 @@ fn set_f64(c: &mut EngineConfig, field: usize, v: f64) {
                 *t = v;
             }
         }
+        18 => c.profile_height = Some(v),
         _ => c.seed = v.to_bits(),
     }
 }
@@ -495,7 +518,8 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         1 => hostile_usize(&[1, 50, 100_000, 100_001]).prop_map(Mutation::ProfileBins),
         1 => hostile_usize(&[1, 2, 10_000, 10_001]).prop_map(Mutation::Blocks),
         1 => prop_oneof![Just(0u64), Just(999), Just(1000), Just(u64::MAX)].prop_map(Mutation::WatchdogEvents),
-        1 => prop_oneof![Just(BoundaryZ::PistonLid), Just(BoundaryZ::Walls), Just(BoundaryZ::Periodic)].prop_map(Mutation::Boundary),
+        1 => prop_oneof![Just(BoundaryZ::PistonLid), Just(BoundaryZ::Walls), Just(BoundaryZ::Periodic), Just(BoundaryZ::Piston)]
+            .prop_map(Mutation::Boundary),
         2 => (0usize..3, hostile_law()).prop_map(|(k, l)| Mutation::Law(k, l)),
     ]
 }
@@ -548,6 +572,7 @@ const ENGINE_FIELDS: &[&str] = &[
     "phase_bins",
     "snapshot_times",
     "profile_bins",
+    "profile_height",
     "blocks",
     "watchdog_events",
     "watchdog_seconds",

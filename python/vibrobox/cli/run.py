@@ -386,7 +386,11 @@ def _dry_run(cfg: Config, out: Path | None, *, debug: bool) -> None:
         ("layers n = N d / L" if r.dimensions == 2 else "layers n = N d^2 / (L_x L_y)",
          f"{r.layers:.4g}"),
         ("rest height h0 [m]", f"{r.rest_height:.4g}"),
-        ("lid / box height h [m]", f"{r.height:.4g}"),
+        ("open top: placement and grid top h [m]" if cfg.boundary.z == "piston"
+         else "lid / box height h [m]", f"{r.height:.4g}"),
+        *([("profiles' top [m]", f"{cfg.output.profile_height:.4g}"
+            if cfg.output.profile_height is not None else "the highest centre of the warm-up")]
+          if cfg.boundary.z == "piston" else []),
         ("area fraction" if r.dimensions == 2 else "volume fraction", f"{r.area_fraction:.4g}"),
         ("piston", f"{r.waveform}, amplitude {r.amplitude:.4g} m, period {r.period:.4g} s"
          if r.has_piston and r.period is not None else "none"),

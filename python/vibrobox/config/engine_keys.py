@@ -42,6 +42,7 @@ ENGINE_KEYS: dict[str, str] = {
     "phase_bins": "run.samples_per_period",
     "snapshot_times": "output.snapshots",
     "profile_bins": "output.profile_bins",
+    "profile_height": "output.profile_height",
     "blocks": "run.blocks",
     "watchdog_events": "run.watchdog_events",
     "watchdog_seconds": "run.watchdog_seconds",

@@ -28,6 +28,7 @@ __all__ = [
     "MAX_PARTICLES",
     "MAX_SAMPLES",
     "MAX_VOLUME_FRACTION",
+    "PISTON_BOXES",
     "VOLUME_FRACTION_FROM_ENGINE",
     "BoundaryKind",
     "SideKind",
@@ -79,7 +80,9 @@ def engine_bound(field: str, *, lower: bool = True, upper: bool = True,
     return out
 
 
-BoundaryKind = Literal["piston-lid", "walls", "periodic"]
+BoundaryKind = Literal["piston-lid", "walls", "periodic", "piston"]
+#: The boundaries with a piston (or static floor) below: the paper's cell, and the open top.
+PISTON_BOXES: tuple[str, ...] = ("piston-lid", "piston")
 SideKind = Literal["periodic", "walls"]
 LawName = Literal["mcnamara-falcon", "constant"]
 Waveform = Literal["two-parabola", "sine"]

@@ -28,6 +28,7 @@ from vibrobox.config.limits import (
     MAX_PARTICLES,
     MAX_SAMPLES,
     MAX_VOLUME_FRACTION,
+    PISTON_BOXES,
 )
 from vibrobox.config.messages import fmt_num, missing, problem
 from vibrobox.errors import ConfigError
@@ -57,8 +58,9 @@ class Resolved:
         layers: n = N d / L (2D), n = N d^2 / (L_x L_y) (3D).
         rest_height: h0 = n d [m] (N d^2 / L in 2D, N d^3 / (L_x L_y) in 3D).
         height: lid height h above the piston's highest position (piston-lid), or box height
-            (walls, periodic) [m].
-        has_piston: whether the floor moves (piston-lid boundary with amplitude > 0).
+            (walls, periodic); with the open top (piston) the top of the region the particles
+            start in and of the cell grid [m].
+        has_piston: whether the floor moves (piston-lid or piston boundary, amplitude > 0).
         amplitude: effective peak-to-peak amplitude (0 without a piston) [m].
         period: piston period T = 1/f, or None without a piston [s].
         area_fraction: area fraction of the disks between the piston's lowest position and the
@@ -148,6 +150,7 @@ def resolve(cfg: Config) -> Resolved:
     height = _height(cfg, disks.layers * cfg.system.diameter)
     piston = _piston(cfg)
     _check_without_piston(cfg, piston)
+    _check_open_top(cfg, height.height, piston.amplitude)
     area_fraction = _area_fraction(cfg, disks, height.height, piston.amplitude, depth)
     warmup_seconds = _run_seconds(cfg, piston, "warmup_periods", "warmup_seconds",
                                   DEFAULT_WARMUP_PERIODS)
@@ -292,22 +295,46 @@ def _height(cfg: Config, rest_height: float) -> _Height:
         where = ("puts the lid at h = h0 + lid_gap" if h.key == "boundary.lid_gap"
                  else "puts the lid at h")
         where += f" = {fmt_num(h.height)} m"
-        above = ("above the piston's highest position" if b.z == "piston-lid"
+        above = ("above the piston's highest position" if b.z in PISTON_BOXES
                  else "above the bottom of the box")
         raise problem(h.key, h.value, f"{where} {above}; must be at least one diameter "
                                       f"({fmt_num(s.diameter)} m)")
     return h
 
 
+def _check_open_top(cfg: Config, height: float, amplitude: float) -> None:
+    """The open top (boundary.z = piston) needs gravity to bring the particles back; a given
+    ``output.profile_height`` lies above the bottom of the box (the piston's lowest position, or
+    the floor) and, in a box with a top, no higher than the lid (the box's top)."""
+    b, top = cfg.boundary, cfg.output.profile_height
+    if b.z == "piston" and not cfg.system.gravity > 0:
+        raise problem("system.gravity", cfg.system.gravity,
+                      'must be > 0 when boundary.z = "piston": nothing else brings a particle '
+                      "back through the open top")
+    if top is None:
+        return
+    bottom = -amplitude if b.z in PISTON_BOXES else 0.0
+    if b.z == "piston":
+        if not top > bottom:
+            raise problem("output.profile_height", top,
+                          f"must be above the bottom of the box, z = {fmt_num(bottom)} m (the "
+                          f"piston's lowest position)")
+    elif not bottom < top <= height:
+        raise problem("output.profile_height", top,
+                      f"must lie in the box: above its bottom, z = {fmt_num(bottom)} m, and at "
+                      f"most the {'lid' if b.z == 'piston-lid' else 'box'} height "
+                      f"h = {fmt_num(height)} m")
+
+
 def _piston(cfg: Config) -> _Piston:
     """The effective amplitude (0 for a box without a piston) and the period."""
     b, p = cfg.boundary, cfg.piston
     # A box of another kind with an amplitude is refused by _check_without_piston.
-    amplitude = p.amplitude if b.z == "piston-lid" else 0.0
+    amplitude = p.amplitude if b.z in PISTON_BOXES else 0.0
     if amplitude > 0 and not p.frequency > 0:
         raise problem("piston.frequency", p.frequency, "must be > 0 when piston.amplitude > 0")
     has_piston = amplitude > 0
-    no_piston = (f'there is no piston (boundary.z = "{b.z}")' if b.z != "piston-lid"
+    no_piston = (f'there is no piston (boundary.z = "{b.z}")' if b.z not in PISTON_BOXES
                  else "there is no piston (piston.amplitude = 0)")
     return _Piston(amplitude=amplitude, has_piston=has_piston,
                    period=1.0 / p.frequency if has_piston else None, no_piston=no_piston)
@@ -331,7 +358,7 @@ def _check_without_piston(cfg: Config, piston: _Piston) -> None:
         return
     b, p, run = cfg.boundary, cfg.piston, cfg.run
     found: list[ConfigError] = []
-    if b.z != "piston-lid" and "amplitude" in p.model_fields_set and p.amplitude != 0:
+    if b.z not in PISTON_BOXES and "amplitude" in p.model_fields_set and p.amplitude != 0:
         found.append(problem("piston.amplitude", p.amplitude,
                              f'must be 0 (or left out) when boundary.z = "{b.z}": '
                              f"that box has no piston"))

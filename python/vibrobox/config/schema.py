@@ -85,18 +85,20 @@ class SystemConfig(_Table):
 class BoundaryConfig(_Table):
     """``[boundary]``: what closes the box in z, and along x (and y in 3D)."""
 
-    z: BoundaryKind = Field("piston-lid", description="piston-lid, walls or periodic")
+    z: BoundaryKind = Field("piston-lid", description="piston-lid, walls, periodic, or piston "
+                                                     "(the piston and an open top, no lid)")
     x: SideKind = Field("periodic", description="periodic, or walls: side walls at x = 0 and "
                                                 "x = L_x, with the law of collisions.walls")
     y: SideKind = Field("periodic", description="3D only: periodic, or walls at y = 0 and "
                                                 "y = L_y")
     lid_gap: float | None = Field(None, description="h - h0 [m] (default 0.015)")
-    height: float | None = _num(None, "lid height h, or box height [m]",
-                                **engine_bound("height"))
+    height: float | None = _num(None, "lid height h, or box height; with boundary.z = piston "
+                                      "the top of the region the particles start in and of the "
+                                      "cell grid [m]", **engine_bound("height"))
 
 
 class PistonConfig(_Table):
-    """``[piston]``: the vibrating floor (piston-lid boundary only)."""
+    """``[piston]``: the vibrating floor (boundary.z = piston-lid or piston only)."""
 
     amplitude: float = _num(0.025, "peak-to-peak amplitude A [m]", **engine_bound("amplitude"))
     frequency: float = _num(20.0, "frequency f [Hz]", **engine_bound("frequency"))
@@ -189,6 +191,10 @@ class OutputConfig(_Table):
         "binary", description="VTK encoding of the snapshots: binary or ascii")
     profile_bins: int = _num(50, "height bins of the profiles",
                              **engine_bound("profile_bins", integer=True))
+    profile_height: float | None = _num(
+        None, "top z of the profiles' height range, shared by the velocity bands and the fields "
+              "[m] (default: the lid, or the box's top; with boundary.z = piston the highest "
+              "centre of the warm-up)")
     velocity_histograms: bool = Field(
         False, description="record velocities.parquet (velocity distributions) and the "
                            "kurtosis and Sonine a2 in the summary")
@@ -390,6 +396,9 @@ class Config(_Table):
                          f"{fmt_num(r.piston_speed)} m/s, peak acceleration "
                          f"{fmt_num(r.piston_acceleration)} m/s^2"
                          + (f", Gamma = {r.piston_acceleration / g:.4g}" if g else ""))
+        if self.boundary.z == "piston" and self.output.profile_height is None:
+            lines.append("# derived: open top: the profiles reach up to the highest centre of the "
+                         "warm-up, reported as profile_height in summary.json")
         lines += _snapshot_comments(r)
         return "\n".join(lines) + "\n\n" + tomli_w.dumps(self.to_dict())
 
@@ -422,6 +431,8 @@ class Config(_Table):
                          velocity_bins=o.velocity_bins)
         if o.fields is not None:
             extra["fields"] = list(o.fields)
+        if o.profile_height is not None:
+            extra["profile_height"] = o.profile_height
         return {
             "seed": self.seed,
             "particles": r.particles,
@@ -495,6 +506,8 @@ def _output_table(o: OutputConfig) -> dict[str, Any]:
     if o.snapshot_warmup:
         table["snapshot_warmup"] = True
     table.update(snapshot_format=o.snapshot_format, profile_bins=o.profile_bins)
+    if o.profile_height is not None:
+        table["profile_height"] = o.profile_height
     if o.movie:
         table["movie"] = True
     if o.velocity_histograms:

@@ -193,29 +193,33 @@ def particles_vtp(snapshot: Mapping[str, Any], radius: float, fmt: Format = "bin
                      point_data=point_data, verts=n)
 
 
-def walls_vtp(piston_z: float, lid_z: float, width: float, fmt: Format = "binary",
+def walls_vtp(piston_z: float, lid_z: float | None, width: float, fmt: Format = "binary",
               time: float | None = None, depth: float | None = None) -> str:
-    """The piston (or bottom wall) and the lid (or top wall): cell 0 the piston, cell 1 the lid.
+    """The piston (or bottom wall) and the lid (or top wall): cell 0 the piston, cell 1 the lid
+    (none when ``lid_z`` is None: the open top, boundary.z = piston).
 
-    2D (``depth`` None): two horizontal line segments from x = 0 to x = ``width``, at VTK
-    height y. 3D: two rectangles [0, ``width``] x [0, ``depth``] at VTK height z."""
-    heights = np.array([piston_z, lid_z], dtype=np.float64)
+    2D (``depth`` None): horizontal line segments from x = 0 to x = ``width``, at VTK height
+    y. 3D: rectangles [0, ``width``] x [0, ``depth``] at VTK height z."""
+    levels = [piston_z] if lid_z is None else [piston_z, lid_z]
+    ids = [WALL_PISTON, WALL_LID][:len(levels)]
     cell_data = (
         '<CellData Scalars="wall">\n'
-        + _array("wall", np.array([WALL_PISTON, WALL_LID], dtype=np.int32), fmt)
-        + _array("height", heights, fmt)
+        + _array("wall", np.array(ids, dtype=np.int32), fmt)
+        + _array("height", np.array(levels, dtype=np.float64), fmt)
         + "</CellData>\n"
     )
+    cells = np.arange(len(levels))
     if depth is not None:
-        points = np.array([[x, y, h] for h in (piston_z, lid_z)
+        points = np.array([[x, y, h] for h in levels
                            for x, y in ((0.0, 0.0), (width, 0.0), (width, depth), (0.0, depth))],
                           dtype=np.float64)
-        return _polydata(fmt, 8, points, field=_time_field(time, fmt), cell_data=cell_data,
-                         polys=np.array([[0, 1, 2, 3], [4, 5, 6, 7]], dtype=np.int32))
-    points = np.array([[0.0, piston_z, 0.0], [width, piston_z, 0.0],
-                       [0.0, lid_z, 0.0], [width, lid_z, 0.0]], dtype=np.float64)
-    return _polydata(fmt, 4, points, field=_time_field(time, fmt), cell_data=cell_data,
-                     lines=np.array([[0, 1], [2, 3]], dtype=np.int32))
+        return _polydata(fmt, 4 * len(levels), points, field=_time_field(time, fmt),
+                         cell_data=cell_data,
+                         polys=(4 * cells[:, None] + np.arange(4)).astype(np.int32))
+    points = np.array([[x, h, 0.0] for h in levels for x in (0.0, width)], dtype=np.float64)
+    return _polydata(fmt, 2 * len(levels), points, field=_time_field(time, fmt),
+                     cell_data=cell_data,
+                     lines=(2 * cells[:, None] + np.arange(2)).astype(np.int32))
 
 
 @dataclass(frozen=True)
@@ -243,7 +247,8 @@ def pvd(entries: Sequence[PvdEntry]) -> str:
 
 def write_snapshots(out_dir: Path, snapshots: Sequence[Mapping[str, Any]], *, diameter: float,
                     width: float, lid_height: float | None,
-                    fmt: Format = "binary", depth: float | None = None) -> list[Path]:
+                    fmt: Format = "binary", depth: float | None = None,
+                    has_lid: bool = True) -> list[Path]:
     """Write the ``snapshots/`` frames, ``snapshots.pvd`` and ``walls.pvd`` into ``out_dir``.
 
     Args:
@@ -254,6 +259,8 @@ def write_snapshots(out_dir: Path, snapshots: Sequence[Mapping[str, Any]], *, di
         depth: box depth L_y [m] in 3D (the walls are then rectangles), None in 2D.
         lid_height: height of the lid (or top wall) [m]; None for a box periodic in z, which
             has neither piston nor lid (and so no ``walls.pvd``).
+        has_lid: False for the open top (boundary.z = piston): ``walls.pvd`` holds the
+            piston alone.
         fmt: ``"binary"`` (the default) or ``"ascii"``.
 
     Returns:
@@ -280,8 +287,8 @@ def write_snapshots(out_dir: Path, snapshots: Sequence[Mapping[str, Any]], *, di
         frames.append(PvdEntry(t, put(f"frame_{k:04d}.vtp", particles_vtp(snap, diameter / 2,
                                                                           fmt))))
         if lid_height is not None:
-            text = walls_vtp(float(snap["piston_z"]), lid_height, width, fmt, time=t,
-                             depth=depth)
+            text = walls_vtp(float(snap["piston_z"]), lid_height if has_lid else None, width,
+                             fmt, time=t, depth=depth)
             walls.append(PvdEntry(t, put(f"walls_{k:04d}.vtp", text)))
     for name, entries in (("snapshots.pvd", frames), ("walls.pvd", walls)):
         if entries:

@@ -231,7 +231,7 @@ def write_files(result: Result, out: Path) -> None:
     lid = None if cfg.boundary.z == "periodic" else cfg.resolved.height
     write_snapshots(out, result.snapshots, diameter=cfg.system.diameter,
                     width=cfg.system.width, lid_height=lid, fmt=cfg.output.snapshot_format,
-                    depth=cfg.resolved.depth)
+                    depth=cfg.resolved.depth, has_lid=cfg.boundary.z != "piston")
 
 
 def write_result(result: Result, out_dir: str | Path, *, force: bool = False,
