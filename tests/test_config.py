@@ -339,7 +339,7 @@ def test_configs_are_immutable() -> None:
     ({"collisions.law": "hertz"}, "collisions.law", "'mcnamara-falcon' or 'constant'"),
     ({"collisions.piston.r0": 2.0}, "collisions.piston.r0", "in (0, 1]"),
     ({"collisions.lid.law": "x"}, "collisions.lid.law", "must be one of"),
-    ({"boundary.z": "box"}, "boundary.z", "'piston-lid', 'walls' or 'periodic'"),
+    ({"boundary.z": "box"}, "boundary.z", "'piston-lid', 'walls', 'periodic' or 'piston'"),
     ({"boundary.lid_gap": -0.003}, "boundary.lid_gap", "at least one diameter"),
     ({"boundary.height": 0.001}, "boundary.height", "at least one diameter"),
     ({"boundary.height": 0.0}, "boundary.height", "> 0"),

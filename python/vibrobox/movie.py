@@ -139,6 +139,11 @@ def _color_scale(frames: Frames, color: str) -> float:
     return scale if scale > 0 else 1.0
 
 
+#: The width [inches] a picture needs for the time, phase and frame on one line (11 pt
+#: monospace, about 52 characters, after the left margin).
+_ONE_LINE_LABEL_INCHES = 5.8
+
+
 class Scene:
     """One figure, redrawn for each frame (:meth:`draw` gives the frame's RGB pixels).
 
@@ -175,15 +180,20 @@ class Scene:
         self.ylim = (box.bottom - pad, box.top + pad)
         has_bar = color in ("speed", "rotation")
         # The layout in inches: margins for labels, title and colour bar; the axes to scale.
-        left, right, top, bottom = 0.85, (1.4 if has_bar else 0.35), 0.5, 0.6
+        left, right, bottom = 0.85, (1.4 if has_bar else 0.35), 0.6
         data_aspect = (self.ylim[1] - self.ylim[0]) / (self.xlim[1] - self.xlim[0])
-        fig_w = width_px / dpi
-        axes_w = fig_w - left - right
-        axes_h = axes_w * data_aspect
-        if (axes_h + top + bottom) * dpi > max_height_px:
-            axes_h = max_height_px / dpi - top - bottom
-            axes_w = axes_h / data_aspect
-            fig_w = axes_w + left + right
+        # A picture too narrow for the time, phase and frame on one line (a tall box, such as
+        # the view above an open top) gets them on two, under a taller top margin.
+        for self.label_lines, top in ((1, 0.5), (2, 0.75)):
+            fig_w = width_px / dpi
+            axes_w = fig_w - left - right
+            axes_h = axes_w * data_aspect
+            if (axes_h + top + bottom) * dpi > max_height_px:
+                axes_h = max_height_px / dpi - top - bottom
+                axes_w = axes_h / data_aspect
+                fig_w = axes_w + left + right
+            if fig_w >= _ONE_LINE_LABEL_INCHES:
+                break
         fig_h = axes_h + top + bottom
         w16, h16 = (max(16, 16 * round(v * dpi / 16)) for v in (fig_w, fig_h))
         self.size = (w16, h16)
@@ -235,8 +245,8 @@ class Scene:
             ax.apply_aspect()
             pos = ax.get_position()
             bar.ax.set_position((pos.x1 + 0.25 / fig_w, pos.y0, 0.18 / fig_w, pos.height))
-        self.label = fig.text(left / fig_w, 1 - 0.3 / fig_h, "", fontsize=11, va="center",
-                              family="monospace")
+        self.label = fig.text(left / fig_w, 1 - (top - 0.2) / fig_h, "", fontsize=11,
+                              va="center", family="monospace")
 
     def draw(self, frame: Mapping[str, Any], index: int | None = None,
              count: int | None = None) -> np.ndarray:
@@ -287,7 +297,7 @@ class Scene:
             phase = round((t / box.period) % 1.0, 9) % 1.0  # 7 T / T is 6.999...: phase 0
             text += f"   piston phase {phase:4.2f}"
         if index is not None and count is not None:
-            text += f"   frame {index + 1}/{count}"
+            text += ("\n" if self.label_lines == 2 else "   ") + f"frame {index + 1}/{count}"
         self.label.set_text(text)
 
 

@@ -27,7 +27,8 @@
 use std::collections::BTreeMap;
 use vibrobox_core::engine::WallId;
 use vibrobox_core::{
-    BoundaryZ, Calendar, Engine, Engine3d, EngineConfig, Error, EventKind, Frame, Neighbours, ReferenceHeap, TournamentTree, Vector, Waveform,
+    BoundaryZ, Calendar, Engine, Engine3d, EngineConfig, Error, EventKind, Frame, Neighbours, ReferenceHeap, TournamentTree, Vector,
+    Waveform,
 };
 
 /// The paper's bed at n = 2 (200 disks, r(v), 20 Hz, A = 25 mm) with the open top; `height` is
