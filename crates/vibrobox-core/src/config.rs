@@ -637,8 +637,9 @@ impl EngineConfig {
                         ),
                     ));
                 }
-                // Without gravity nothing brings a particle back through the open top.
-                if !(self.gravity > 0.0) {
+                // Without gravity nothing brings a particle back through the open top (NaN was
+                // refused above).
+                if self.gravity <= 0.0 {
                     return Err(Error::config("gravity", self.gravity, "must be > 0 m/s^2 when boundary is piston (an open top)"));
                 }
             }
