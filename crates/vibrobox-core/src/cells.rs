@@ -493,6 +493,71 @@ impl CellGrid {
         (out, k)
     }
 
+    /// The cells within `reach` = (k_x, k_y, k_z) cells of cell `c` along each axis, each
+    /// distinct cell once (an axis with fewer than 2k + 1 cells, when periodic, is taken whole;
+    /// a closed one is cut at its ends), into `out`. The neighbourhood of a particle larger
+    /// than a cell (a large intruder among small grains): its partners' centres lie within
+    /// k cells of its own, k = ⌈(R + r_max) / cell side⌉.
+    pub fn block(&self, c: usize, reach: [usize; 3], out: &mut Vec<u32>) {
+        out.clear();
+        let [ix, iy, iz] = self.coords(c);
+        let cols = AxisSpan::around(ix, reach[0], self.nx, !self.closed_x);
+        let deps = if self.three_d { AxisSpan::around(iy, reach[1], self.ny, !self.closed_y) } else { AxisSpan::single(0) };
+        let rows = AxisSpan::around(iz, reach[2], self.nz, self.periodic_z);
+        for r in rows.iter() {
+            for dep in deps.iter() {
+                for col in cols.iter() {
+                    out.push(self.index(col, dep, r) as u32);
+                }
+            }
+        }
+    }
+
+    /// The cells that came within `reach` of a particle that entered cell `c` by a crossing in
+    /// direction `dir` (±1 along x, ±2 along z, ±3 along y): the far face of its new
+    /// [`block`](Self::block), none when the block already spans that whole axis.
+    pub fn new_block_cells(&self, c: usize, dir: i8, reach: [usize; 3], out: &mut Vec<u32>) {
+        out.clear();
+        let [ix, iy, iz] = self.coords(c);
+        let (axis, sign) = match dir {
+            1 | -1 => (0, dir as isize),
+            3 | -3 => (1, (dir / 3) as isize),
+            _ => (2, (dir / 2) as isize),
+        };
+        let here = [ix, iy, iz];
+        let (n, periodic) = [(self.nx, !self.closed_x), (self.ny, !self.closed_y), (self.nz, self.periodic_z)][axis];
+        let k = reach[axis];
+        if periodic && 2 * k + 1 >= n {
+            return;
+        }
+        let far = here[axis] as isize + sign * k as isize;
+        let far = if periodic {
+            far.rem_euclid(n as isize) as usize
+        } else if far < 0 || far >= n as isize {
+            return;
+        } else {
+            far as usize
+        };
+        let span = |a: usize| {
+            if a == axis {
+                AxisSpan::single(far)
+            } else if a == 1 && !self.three_d {
+                AxisSpan::single(0)
+            } else {
+                let (n, periodic) = [(self.nx, !self.closed_x), (self.ny, !self.closed_y), (self.nz, self.periodic_z)][a];
+                AxisSpan::around(here[a], reach[a], n, periodic)
+            }
+        };
+        let (cols, deps, rows) = (span(0), span(1), span(2));
+        for r in rows.iter() {
+            for dep in deps.iter() {
+                for col in cols.iter() {
+                    out.push(self.index(col, dep, r) as u32);
+                }
+            }
+        }
+    }
+
     /// Bytes of memory held.
     pub fn memory_bytes(&self) -> usize {
         4 * (self.head.capacity()
@@ -632,6 +697,42 @@ fn wrap_one(i: isize, n: usize) -> usize {
         i as usize - n
     } else {
         i as usize
+    }
+}
+
+/// A run of consecutive cell indices along one axis, wrapped modulo `n` when periodic.
+#[derive(Clone, Copy, Debug)]
+struct AxisSpan {
+    start: isize,
+    len: usize,
+    n: usize,
+}
+
+impl AxisSpan {
+    /// Index i and the k on either side: the whole axis when periodic and 2k + 1 ≥ n, cut at
+    /// the ends when closed.
+    fn around(i: usize, k: usize, n: usize, periodic: bool) -> Self {
+        let i = i as isize;
+        let k = k as isize;
+        if periodic {
+            if 2 * k + 1 >= n as isize {
+                AxisSpan { start: 0, len: n, n }
+            } else {
+                AxisSpan { start: i - k, len: (2 * k + 1) as usize, n }
+            }
+        } else {
+            let lo = (i - k).max(0);
+            let hi = (i + k).min(n as isize - 1);
+            AxisSpan { start: lo, len: (hi - lo + 1) as usize, n }
+        }
+    }
+
+    fn single(i: usize) -> Self {
+        AxisSpan { start: i as isize, len: 1, n: isize::MAX as usize }
+    }
+
+    fn iter(self) -> impl Iterator<Item = usize> {
+        (0..self.len).map(move |m| (self.start + m as isize).rem_euclid(self.n as isize) as usize)
     }
 }
 

@@ -36,8 +36,9 @@ pub const MAGIC: &[u8; 16] = b"vibrobox-ckpt\0\0\0";
 /// Format of the header and payload; bumped whenever either changes (2: checksum, state struct;
 /// 3: the cell grid's wraps along y; 4: the velocity histograms and coarse-grained fields; 5:
 /// dilute boxes get cells taller than a diameter, so the same config has another grid, whose
-/// lists an older checkpoint does not hold; 6: 3D, snapshot frames with y, vy and the ω vector).
-pub const FORMAT: u32 = 6;
+/// lists an older checkpoint does not hold; 6: 3D, snapshot frames with y, vy and the ω vector;
+/// 7: mixtures, the profiles and mean heights of each species).
+pub const FORMAT: u32 = 7;
 /// The version of vibrobox-core, which must match to read a checkpoint.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Bytes of the SHA-256 digest at the end.
@@ -327,7 +328,7 @@ fn check_slot<C: Calendar, V: Vector>(e: &Engine<C, V>, i: usize, s: &Slot, stam
     }
     let wall_ok = match s.wall {
         WallEvent::None => s.wall_time == f64::INFINITY,
-        WallEvent::Lid => e.lid_contact.is_some(),
+        WallEvent::Lid => e.lid_height.is_some(),
         WallEvent::Piston => !matches!(e.bottom, crate::engine::Bottom::Open),
         WallEvent::PistonSearch => matches!(e.bottom, crate::engine::Bottom::Piston(_)),
         WallEvent::Side(id) => id.is_side() && e.walls[id as usize].is_some(),

@@ -1,4 +1,4 @@
-//! Collision rules: instantaneous binary impacts of equal disks or spheres, and of one with a
+//! Collision rules: instantaneous binary impacts of disks or spheres (any masses and radii), and of one with a
 //! flat wall of infinite mass (SPEC §2, §6), written once for any [`Vector`].
 //!
 //! Conventions: n̂ is the unit normal from partner j (or the wall) to particle i, I = q m (d/2)².
@@ -13,9 +13,9 @@ use crate::vector::Vector;
 /// What a collision did, for the observers.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Impact {
-    /// Kinetic energy lost, divided by the disk mass [m²/s²].
+    /// Kinetic energy lost, divided by the mass of particle i [m²/s²].
     pub energy_lost_per_mass: f64,
-    /// Momentum given to disk i along n̂, divided by the disk mass [m/s] (≥ 0).
+    /// Momentum given to particle i along n̂, divided by its mass [m/s] (≥ 0).
     pub normal_impulse_per_mass: f64,
 }
 
@@ -39,11 +39,38 @@ impl Roughness {
     }
 }
 
-/// Collides two equal disks (or spheres) i and j at contact.
+/// The two bodies of a pair collision: how the relative velocity's change is shared, and
+/// their radii.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairBodies {
+    /// [m_j, m_i] / (m_i + m_j): the share of the change of relative velocity each of i and
+    /// j takes (½ and ½ for equal masses; μ / m_i = m_j / (m_i + m_j), μ the reduced mass).
+    pub share: [f64; 2],
+    /// Radii [R_i, R_j] [m].
+    pub radius: [f64; 2],
+}
+
+impl PairBodies {
+    /// Two equal disks (or spheres) of radius `radius`.
+    pub fn equal(radius: f64) -> Self {
+        PairBodies { share: [0.5, 0.5], radius: [radius, radius] }
+    }
+
+    /// Bodies of masses m_i, m_j and radii R_i, R_j.
+    pub fn new(mass: [f64; 2], radius: [f64; 2]) -> Self {
+        let total = mass[0] + mass[1];
+        PairBodies { share: [mass[1] / total, mass[0] / total], radius }
+    }
+}
+
+/// Collides disks (or spheres) i and j at contact, with the reduced mass μ = m_i m_j /
+/// (m_i + m_j): the impulse is μ (1 + r) |g_n| along n̂.
 ///
 /// `normal` is the unit vector from j to i, `r` the normal restitution applied, `rough` the
-/// tangential rule, `radius` = d/2 [m]. Velocities and angular velocities are updated in place;
-/// nothing happens (and `None` is returned) when the pair is not approaching.
+/// tangential rule (one q for both), `bodies` their mass shares and radii. Velocities and
+/// angular velocities are updated in place; nothing happens (and `None` is returned) when the
+/// pair is not approaching. The returned impulse and energy are per m_i. For equal masses
+/// every operation gives the bits of the equal-disk rule (the shares are ½, exactly).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn collide_disks<V: Vector>(
@@ -54,23 +81,25 @@ pub fn collide_disks<V: Vector>(
     normal: V,
     r: f64,
     rough: Roughness,
-    radius: f64,
+    bodies: &PairBodies,
 ) -> Option<Impact> {
     let g = *vi - *vj;
     let gn = g.dot(normal);
     if gn >= 0.0 {
         return None;
     }
-    // Normal part: g_n' = −r g_n, momentum shared equally (equal masses).
-    let jn = 0.5 * (1.0 + r) * (-gn);
-    *vi += normal.scale(jn);
-    *vj -= normal.scale(jn);
-    let mut lost = 0.25 * (1.0 - r * r) * gn * gn;
+    // Normal part: g_n' = −r g_n; i takes m_j / (m_i + m_j) of the change, j the rest.
+    let [si, sj] = bodies.share;
+    let dvi = si * (1.0 + r) * (-gn);
+    let dvj = sj * (1.0 + r) * (-gn);
+    *vi += normal.scale(dvi);
+    *vj -= normal.scale(dvj);
+    let mut lost = 0.5 * si * (1.0 - r * r) * gn * gn;
     if !rough.is_smooth() {
         // Tangential part: the contact-point velocity G becomes −β G.
-        lost += V::rough_pair(vi, vj, omega_i, omega_j, g, normal, rough, radius);
+        lost += V::rough_pair(vi, vj, omega_i, omega_j, g, normal, rough, bodies);
     }
-    Some(Impact { energy_lost_per_mass: lost, normal_impulse_per_mass: jn })
+    Some(Impact { energy_lost_per_mass: lost, normal_impulse_per_mass: dvi })
 }
 
 /// Collides disk i with a flat wall of infinite mass whose normal `normal` points into the box
@@ -136,7 +165,7 @@ mod tests {
                 n.scale(radius).cross(vi) + n.scale(-radius).cross(vj) + (wi + wj).scale(q * radius * radius)
             };
             let l0 = l(vi, vj, wi, wj);
-            let imp = collide_disks(&mut vi, &mut vj, &mut wi, &mut wj, n, r, rough, radius).unwrap();
+            let imp = collide_disks(&mut vi, &mut vj, &mut wi, &mut wj, n, r, rough, &PairBodies::equal(radius)).unwrap();
             let g1 = contact(vi, vj, wi, wj);
             assert!((g1 + g0.scale(beta)).norm() < 1e-12 * g0.norm().max(1.0), "r {r} beta {beta}: G' = {g1:?}, G = {g0:?}");
             assert!(((vi - vj).dot(n) + r * gn0).abs() < 1e-12);
@@ -166,7 +195,8 @@ mod tests {
     fn head_on_elastic_pair_swaps_velocities() {
         let (mut vi, mut vj) = (Vec2::new(-1.0, 0.0), Vec2::new(1.0, 0.0));
         let (mut wi, mut wj) = (0.0, 0.0);
-        let imp = collide_disks(&mut vi, &mut vj, &mut wi, &mut wj, Vec2::new(1.0, 0.0), 1.0, Roughness::SMOOTH, 1e-3).unwrap();
+        let imp = collide_disks(&mut vi, &mut vj, &mut wi, &mut wj, Vec2::new(1.0, 0.0), 1.0, Roughness::SMOOTH, &PairBodies::equal(1e-3))
+            .unwrap();
         assert_eq!(vi, Vec2::new(1.0, 0.0));
         assert_eq!(vj, Vec2::new(-1.0, 0.0));
         assert_eq!(imp.energy_lost_per_mass, 0.0);
@@ -176,7 +206,8 @@ mod tests {
     fn separating_pair_is_not_a_collision() {
         let (mut vi, mut vj) = (Vec2::new(1.0, 0.0), Vec2::new(-1.0, 0.0));
         let (mut wi, mut wj) = (0.0, 0.0);
-        assert!(collide_disks(&mut vi, &mut vj, &mut wi, &mut wj, Vec2::new(1.0, 0.0), 0.5, Roughness::SMOOTH, 1e-3).is_none());
+        assert!(collide_disks(&mut vi, &mut vj, &mut wi, &mut wj, Vec2::new(1.0, 0.0), 0.5, Roughness::SMOOTH, &PairBodies::equal(1e-3))
+            .is_none());
     }
 
     #[test]

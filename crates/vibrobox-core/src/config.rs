@@ -65,6 +65,30 @@ pub enum Neighbours {
     AllPairs,
 }
 
+/// One species of a mixture: `particles` particles of one diameter and mass (SPEC §6,
+/// `[[species]]`). A config without species is one species given by `particles`, `diameter`
+/// and `mass`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Species {
+    /// What the user calls it (in the summary's and the profiles' species columns).
+    #[serde(default)]
+    pub name: String,
+    /// Number of particles of this species.
+    pub particles: usize,
+    /// Diameter [m].
+    pub diameter: f64,
+    /// Mass [kg].
+    pub mass: f64,
+}
+
+/// The most species a mixture may have (a particle's species is one byte).
+pub const MAX_SPECIES: usize = 256;
+/// The largest ratio of the largest to the smallest diameter of a mixture: a large intruder
+/// looks for partners in a block of small cells as wide as its reach, whose size grows with
+/// the ratio's cube in 3D.
+pub const MAX_SIZE_RATIO: f64 = 20.0;
+
 /// The resolved configuration of one simulation.
 ///
 /// The JSON fields of engine v2 (SPEC §6), each with a default so that every older config
@@ -87,12 +111,19 @@ pub struct EngineConfig {
     /// Box depth L_y [m] in 3D (periodic in y); 0 in 2D.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub depth: f64,
-    /// Number of disks N.
+    /// Number of particles N (with `species`, their total).
     pub particles: usize,
-    /// Disk diameter d [m].
+    /// Particle diameter d [m] (absent, 0, with `species`).
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub diameter: f64,
-    /// Disk mass m [kg].
+    /// Particle mass m [kg] (absent, 0, with `species`).
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub mass: f64,
+    /// The species of a mixture, in the order their particles are numbered (and placed, from
+    /// the bottom up); empty (the default, omitted from the JSON) for one species given by
+    /// `particles`, `diameter` and `mass`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub species: Vec<Species>,
     /// Box width L [m]; periodic in x.
     pub width: f64,
     /// Gravity g [m/s²], acting along −z.
@@ -353,6 +384,37 @@ impl EngineConfig {
         self.boundary_x == BoundarySide::Walls || self.boundary_y == BoundarySide::Walls
     }
 
+    /// The species of the particles, in the order they are numbered: `species` when given,
+    /// else the one species of `particles` particles of `diameter` and `mass`.
+    pub fn species_list(&self) -> Vec<Species> {
+        if self.species.is_empty() {
+            vec![Species { name: String::new(), particles: self.particles, diameter: self.diameter, mass: self.mass }]
+        } else {
+            self.species.clone()
+        }
+    }
+
+    /// Whether the particles are a mixture of more than one species.
+    pub fn is_mixture(&self) -> bool {
+        self.species.len() > 1
+    }
+
+    /// The smallest diameter of any species [m].
+    pub fn smallest_diameter(&self) -> f64 {
+        self.species_list().iter().map(|s| s.diameter).fold(f64::INFINITY, f64::min)
+    }
+
+    /// The largest diameter of any species [m].
+    pub fn largest_diameter(&self) -> f64 {
+        self.species_list().iter().map(|s| s.diameter).fold(0.0, f64::max)
+    }
+
+    /// Σ N_s d_s^k over the species: the particles' total "size" in k dimensions (k = 2: area
+    /// over π/4, k = 3: volume over π/6).
+    pub fn size_sum(&self, k: i32) -> f64 {
+        self.species_list().iter().map(|s| s.particles as f64 * s.diameter.powi(k)).sum()
+    }
+
     /// Parses the JSON form (what the Python package sends).
     pub fn from_json(text: &str) -> Result<Self> {
         let cfg: EngineConfig = serde_json::from_str(text).map_err(|e| Self::json_error(text, e))?;
@@ -420,6 +482,7 @@ impl EngineConfig {
             velocity_bands: default_velocity_bands(),
             velocity_bins: default_velocity_bins(),
             fields: vec![],
+            species: vec![],
         }
     }
 
@@ -532,6 +595,48 @@ impl EngineConfig {
         }
     }
 
+    /// The particles: one species (`particles`, `diameter`, `mass`) or a list of them, whose
+    /// particle counts add up to `particles` and which leave `diameter` and `mass` absent.
+    fn validate_species(&self) -> Result<()> {
+        if self.species.is_empty() {
+            positive("diameter", self.diameter, "m")?;
+            return positive("mass", self.mass, "kg");
+        }
+        if self.diameter != 0.0 {
+            return Err(Error::config("diameter", self.diameter, "must be absent with species: each species gives its own"));
+        }
+        if self.mass != 0.0 {
+            return Err(Error::config("mass", self.mass, "must be absent with species: each species gives its own"));
+        }
+        if self.species.len() > MAX_SPECIES {
+            return Err(Error::config("species", self.species.len(), &format!("at most {MAX_SPECIES} species")));
+        }
+        let mut total = 0usize;
+        for (k, s) in self.species.iter().enumerate() {
+            if s.particles == 0 {
+                return Err(Error::config(&format!("species.{k}.particles"), 0, "must be at least 1"));
+            }
+            positive(&format!("species.{k}.diameter"), s.diameter, "m")?;
+            positive(&format!("species.{k}.mass"), s.mass, "kg")?;
+            if self.species[..k].iter().any(|o| o.name == s.name) {
+                return Err(Error::config(&format!("species.{k}.name"), &s.name, "each species needs a name of its own"));
+            }
+            total = total.saturating_add(s.particles);
+        }
+        if total != self.particles {
+            return Err(Error::config("particles", self.particles, &format!("must be the species' total, {total}")));
+        }
+        let (lo, hi) = (self.smallest_diameter(), self.largest_diameter());
+        if hi > MAX_SIZE_RATIO * lo {
+            return Err(Error::config(
+                "species",
+                format!("diameters {lo} to {hi} m"),
+                &format!("the largest diameter may be at most {MAX_SIZE_RATIO} times the smallest"),
+            ));
+        }
+        Ok(())
+    }
+
     /// Checks every value and cross-check; errors name the engine config field (the Python
     /// package translates it to the user's dotted key). A pure function of the config: the
     /// host's memory is checked separately, by [`Self::preflight_memory`].
@@ -543,8 +648,8 @@ impl EngineConfig {
         if self.particles > MAX_PARTICLES {
             return Err(Error::config("particles", self.particles, "must be at most 2e8"));
         }
-        positive("diameter", self.diameter, "m")?;
-        positive("mass", self.mass, "kg")?;
+        self.validate_species()?;
+        let d_max = self.largest_diameter();
         positive("width", self.width, "m")?;
         match self.dimensions {
             2 => {
@@ -554,8 +659,8 @@ impl EngineConfig {
             }
             3 => {
                 positive("depth", self.depth, "m")?;
-                if self.depth < 3.0 * self.diameter {
-                    return Err(Error::config("depth", self.depth, "must be at least 3 diameters"));
+                if self.depth < 3.0 * d_max {
+                    return Err(Error::config("depth", self.depth, "must be at least 3 (largest) diameters"));
                 }
             }
             d => return Err(Error::config("dimensions", d, "must be 2 or 3")),
@@ -568,8 +673,8 @@ impl EngineConfig {
             ));
         }
         positive("height", self.height, "m")?;
-        if self.width < 3.0 * self.diameter {
-            return Err(Error::config("width", self.width, "must be at least 3 diameters"));
+        if self.width < 3.0 * d_max {
+            return Err(Error::config("width", self.width, "must be at least 3 (largest) diameters"));
         }
         non_negative("amplitude", self.amplitude, "m")?;
         non_negative("frequency", self.frequency, "Hz")?;
@@ -581,17 +686,17 @@ impl EngineConfig {
         }
         match self.boundary {
             BoundaryZ::PistonLid | BoundaryZ::Walls => {
-                if self.height < self.diameter {
+                if self.height < d_max {
                     return Err(Error::config(
                         "height",
                         self.height,
-                        &format!("the lid must be at least one diameter ({} m) above the piston's highest point", self.diameter),
+                        &format!("the lid must be at least one (largest) diameter ({d_max} m) above the piston's highest point"),
                     ));
                 }
             }
             BoundaryZ::Periodic => {
-                if self.height < 3.0 * self.diameter {
-                    return Err(Error::config("height", self.height, "must be at least 3 diameters when periodic in z"));
+                if self.height < 3.0 * d_max {
+                    return Err(Error::config("height", self.height, "must be at least 3 (largest) diameters when periodic in z"));
                 }
             }
         }
@@ -649,6 +754,13 @@ impl EngineConfig {
         }
         if !self.fields.is_empty() {
             let text = format!("{:?}", self.fields);
+            if self.is_mixture() {
+                return Err(Error::config(
+                    "fields",
+                    &text,
+                    "are not available for mixtures yet (their temperature needs each particle's mass)",
+                ));
+            }
             if self.fields.len() != 2 {
                 return Err(Error::config("fields", &text, "must be two numbers of cells, [nx, nz] (in 3D averaged over y)"));
             }
@@ -673,8 +785,10 @@ impl EngineConfig {
         // Do the disks fit? Area (volume) fraction in the region they may occupy at t = 0.
         let span = self.height + if self.boundary == BoundaryZ::PistonLid { self.amplitude } else { 0.0 };
         if self.dimensions == 3 {
-            let d3 = self.diameter * self.diameter * self.diameter;
-            let phi = self.particles as f64 * std::f64::consts::PI / 6.0 * d3 / (self.width * self.depth * span);
+            // One species: N d d d, as before mixtures existed (the same bits).
+            let d = self.largest_diameter();
+            let d3 = if self.is_mixture() { self.size_sum(3) } else { self.particles as f64 * (d * d * d) };
+            let phi = d3 * std::f64::consts::PI / 6.0 / (self.width * self.depth * span);
             if phi.is_nan() || phi >= MAX_VOLUME_FRACTION {
                 return Err(Error::config(
                     "particles",
@@ -684,7 +798,13 @@ impl EngineConfig {
             }
             return Ok(());
         }
-        let phi = self.particles as f64 * std::f64::consts::PI * 0.25 * self.diameter * self.diameter / (self.width * span);
+        let d = self.largest_diameter();
+        let d2 = if self.is_mixture() {
+            self.size_sum(2) * std::f64::consts::PI * 0.25
+        } else {
+            self.particles as f64 * std::f64::consts::PI * 0.25 * d * d
+        };
+        let phi = d2 / (self.width * span);
         if phi.is_nan() || phi >= MAX_AREA_FRACTION {
             return Err(Error::config(
                 "particles",

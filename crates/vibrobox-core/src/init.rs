@@ -212,16 +212,23 @@ pub fn initial_state<V: Vector>(
     }
 }
 
-/// Removes the mean velocity along the axes marked in `axes` (x, then y in 3D, then z) and
-/// rescales so the mean kinetic energy stays ½ m speed²: along a periodic axis, where momentum
+/// Removes the centre-of-mass velocity along the axes marked in `axes` (x, then y in 3D, then
+/// z) and rescales so the mean square speed stays speed²: along a periodic axis, where momentum
 /// is conserved, a box then has no drift to mistake for temperature, and a bed does not drift
-/// sideways for ever.
-pub fn remove_drift<V: Vector>(v: &mut [V], axes: &[bool], speed: f64) {
+/// sideways for ever. `masses`: each particle's, for a mixture; `None` for equal masses (the
+/// plain mean velocity).
+pub fn remove_drift<V: Vector>(v: &mut [V], axes: &[bool], speed: f64, masses: Option<&[f64]>) {
     if v.len() < 2 || !axes.iter().any(|&a| a) {
         return;
     }
     let n = v.len() as f64;
-    let mut mean = v.iter().fold(V::ZERO, |s, &x| s + x).scale(1.0 / n);
+    let mut mean = match masses {
+        None => v.iter().fold(V::ZERO, |s, &x| s + x).scale(1.0 / n),
+        Some(m) => {
+            let total: f64 = m.iter().sum();
+            v.iter().zip(m).fold(V::ZERO, |s, (&x, &mi)| s + x.scale(mi)).scale(1.0 / total)
+        }
+    };
     for (k, &keep) in axes.iter().enumerate().take(V::DIM) {
         if !keep {
             *mean.axis_mut(k) = 0.0;

@@ -186,6 +186,10 @@ pub struct Profiles {
     pub density: Vec<f64>,
     /// Kinetic energy per disk (translational) [J]; NaN in empty bins.
     pub kinetic_energy: Vec<f64>,
+    /// Mixtures: the density of each species, row-major [species][bin] (empty for one species).
+    pub species_density: Vec<f64>,
+    /// Mixtures: the kinetic energy per particle of each species, [species][bin].
+    pub species_kinetic_energy: Vec<f64>,
     /// Phase-bin centres in [0, 1).
     pub phase: Vec<f64>,
     /// Density per phase bin, row-major [phase][bin].
@@ -213,6 +217,11 @@ pub struct Measurement {
     phase_count: Vec<f64>,
     phase_energy: Vec<f64>,
     profile_samples: f64,
+    /// Mixtures only (all empty for one species): the profiles of each species (species ×
+    /// bins), and per block and species the sum over samples of the species' mean height.
+    species_count: Vec<f64>,
+    species_energy: Vec<f64>,
+    species_height: Vec<f64>,
     /// Time series at every sample.
     pub series: TimeSeries,
 }
@@ -238,8 +247,63 @@ impl Measurement {
             phase_count: vec![0.0; phase_bins * bins],
             phase_energy: vec![0.0; phase_bins * bins],
             profile_samples: 0.0,
+            species_count: Vec::new(),
+            species_energy: Vec::new(),
+            species_height: Vec::new(),
             series: TimeSeries::default(),
         }
+    }
+
+    /// The same measurement for a mixture of `species` species: profiles and mean heights of
+    /// each (one species needs none: its profile is the total).
+    pub fn with_species(mut self, species: usize) -> Self {
+        if species > 1 {
+            self.species_count = vec![0.0; species * self.bins];
+            self.species_energy = vec![0.0; species * self.bins];
+            self.species_height = vec![0.0; species * self.blocks.len()];
+        }
+        self
+    }
+
+    /// Number of species measured one by one (0 for one species).
+    pub fn species(&self) -> usize {
+        self.species_count.len() / self.bins
+    }
+
+    /// Adds each species' mean height at one sample at time `t` (mixtures only).
+    pub fn record_species_heights(&mut self, t: f64, mean_heights: &[f64]) {
+        let s = self.species();
+        if s == 0 {
+            return;
+        }
+        if let Some(b) = self.block_index(t) {
+            for (sum, z) in self.species_height[b * s..(b + 1) * s].iter_mut().zip(mean_heights) {
+                *sum += z;
+            }
+        }
+    }
+
+    /// Each species' time-averaged mean height and its standard error (the jackknife over
+    /// the blocks completed by `now`, NaN until two are), in species order.
+    pub fn species_heights(&self, now: f64) -> Vec<(f64, f64)> {
+        let s = self.species();
+        let (done, _) = self.covered(now);
+        (0..s)
+            .map(|k| {
+                let sums: Vec<f64> = self.blocks.iter().enumerate().map(|(b, _)| self.species_height[b * s + k]).collect();
+                let samples: Vec<f64> = self.blocks.iter().map(|b| b.samples).collect();
+                let mean = sums.iter().sum::<f64>() / samples.iter().sum::<f64>();
+                let err = if done >= 2 {
+                    let (ts, tn) = (sums[..done].iter().sum::<f64>(), samples[..done].iter().sum::<f64>());
+                    let leave: Vec<f64> = (0..done).map(|b| (ts - sums[b]) / (tn - samples[b])).collect();
+                    let m = leave.iter().sum::<f64>() / done as f64;
+                    ((done as f64 - 1.0) / done as f64 * leave.iter().map(|v| (v - m).powi(2)).sum::<f64>()).sqrt()
+                } else {
+                    f64::NAN
+                };
+                (mean, err)
+            })
+            .collect()
     }
 
     /// The index of the block that time `t` falls in, if it lies in the window (the observers
@@ -294,7 +358,7 @@ impl Measurement {
 
     /// Adds one sampled disk to the profiles (only call for samples inside the window).
     #[inline]
-    pub fn profile_disk(&mut self, z: f64, kinetic: f64, phase_bin: Option<usize>) {
+    pub fn profile_disk(&mut self, z: f64, kinetic: f64, phase_bin: Option<usize>, species: usize) {
         let b = ((z - self.z_lo) / self.bin_h).floor();
         if b < 0.0 || b >= self.bins as f64 {
             return;
@@ -302,6 +366,10 @@ impl Measurement {
         let b = b as usize;
         self.profile_count[b] += 1.0;
         self.profile_energy[b] += kinetic;
+        if !self.species_count.is_empty() {
+            self.species_count[species * self.bins + b] += 1.0;
+            self.species_energy[species * self.bins + b] += kinetic;
+        }
         if let Some(p) = phase_bin {
             self.phase_count[p * self.bins + b] += 1.0;
             self.phase_energy[p * self.bins + b] += kinetic;
@@ -338,10 +406,13 @@ impl Measurement {
             phase_density.extend(d);
             phase_kinetic_energy.extend(k);
         }
+        let (species_density, species_kinetic_energy) = per_bin(&self.species_count, &self.species_energy, self.profile_samples);
         Profiles {
             z: (0..self.bins).map(|b| self.z_lo + (b as f64 + 0.5) * self.bin_h).collect(),
             density,
             kinetic_energy,
+            species_density,
+            species_kinetic_energy,
             phase: (0..self.phase_bins).map(|p| p as f64 / self.phase_bins as f64).collect(),
             phase_density,
             phase_kinetic_energy,
@@ -429,6 +500,9 @@ impl Measurement {
             ("phase_samples", self.phase_samples.len(), fresh.phase_samples.len()),
             ("phase_count", self.phase_count.len(), fresh.phase_count.len()),
             ("phase_energy", self.phase_energy.len(), fresh.phase_energy.len()),
+            ("species_count", self.species_count.len(), fresh.species_count.len()),
+            ("species_energy", self.species_energy.len(), fresh.species_energy.len()),
+            ("species_height", self.species_height.len(), fresh.species_height.len()),
         ] {
             if a != b {
                 return Err(format!("measurement: {name} has {a} entries, the config gives {b}"));
@@ -457,7 +531,12 @@ impl Measurement {
     /// Bytes of memory held (the time series grows with the run).
     pub fn memory_bytes(&self) -> usize {
         let s = &self.series;
-        8 * (self.blocks.capacity() * 12 + self.profile_count.capacity() * 2 + self.phase_count.capacity() * 2 + s.time.capacity() * 9)
+        8 * (self.blocks.capacity() * 12
+            + self.profile_count.capacity() * 2
+            + self.phase_count.capacity() * 2
+            + self.species_count.capacity() * 2
+            + self.species_height.capacity()
+            + s.time.capacity() * 9)
             + s.measuring.capacity()
     }
 }

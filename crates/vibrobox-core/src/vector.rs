@@ -11,7 +11,7 @@
 //! The 2D implementations are the engine's original arithmetic, operation for operation, so a
 //! 2D run is bit-identical to the engine before the generalisation (tests/trace_2d.rs).
 
-use crate::collision::Roughness;
+use crate::collision::{PairBodies, Roughness};
 use crate::vec2::Vec2;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -93,7 +93,7 @@ pub trait Vector:
         g: Self,
         normal: Self,
         rough: Roughness,
-        radius: f64,
+        bodies: &PairBodies,
     ) -> f64;
 
     /// The tangential part of a rough collision with a wall (normal `normal`, at rest in the
@@ -156,17 +156,31 @@ impl Vector for Vec2 {
     }
 
     #[inline]
-    fn rough_pair(vi: &mut Self, vj: &mut Self, wi: &mut f64, wj: &mut f64, g: Self, normal: Self, rough: Roughness, radius: f64) -> f64 {
+    fn rough_pair(
+        vi: &mut Self,
+        vj: &mut Self,
+        wi: &mut f64,
+        wj: &mut f64,
+        g: Self,
+        normal: Self,
+        rough: Roughness,
+        b: &PairBodies,
+    ) -> f64 {
         let t = normal.perp();
-        let big_g = g.dot(t) - radius * (*wi + *wj);
+        let ([si, sj], [ri, rj]) = (b.share, b.radius);
+        // Equal radii: R (ω_i + ω_j), the bits of the equal-disk rule.
+        let spin = if ri == rj { ri * (*wi + *wj) } else { ri * *wi + rj * *wj };
+        let big_g = g.dot(t) - spin;
         let q = rough.q;
-        let dv = q * (1.0 + rough.beta) / (2.0 * (1.0 + q)) * big_g;
-        *vi -= dv * t;
-        *vj += dv * t;
-        let dw = (1.0 + rough.beta) / (2.0 * radius * (1.0 + q)) * big_g;
-        *wi += dw;
-        *wj += dw;
-        0.25 * (q / (1.0 + q)) * (1.0 - rough.beta * rough.beta) * big_g * big_g
+        // The tangential impulse is −(1 + β) q μ / (1 + q) G (one q for both bodies); i and j
+        // take their mass shares of it, and turn by it over their own radius.
+        let k = q * (1.0 + rough.beta) / (1.0 + q);
+        *vi -= (k * si * big_g) * t;
+        *vj += (k * sj * big_g) * t;
+        // (1 + β) s / (R (1 + q)), written so that s = ½ gives (1 + β) / (2 R (1 + q)) exactly.
+        *wi += (1.0 + rough.beta) / (ri / si * (1.0 + q)) * big_g;
+        *wj += (1.0 + rough.beta) / (rj / sj * (1.0 + q)) * big_g;
+        0.5 * si * (q / (1.0 + q)) * (1.0 - rough.beta * rough.beta) * big_g * big_g
     }
 
     #[inline]
@@ -298,19 +312,30 @@ impl Vector for Vec3 {
     }
 
     #[inline]
-    fn rough_pair(vi: &mut Self, vj: &mut Self, wi: &mut Vec3, wj: &mut Vec3, g: Self, normal: Self, rough: Roughness, radius: f64) -> f64 {
+    fn rough_pair(
+        vi: &mut Self,
+        vj: &mut Self,
+        wi: &mut Vec3,
+        wj: &mut Vec3,
+        g: Self,
+        normal: Self,
+        rough: Roughness,
+        b: &PairBodies,
+    ) -> f64 {
+        let ([si, sj], [ri, rj]) = (b.share, b.radius);
         // Contact velocity of i relative to j at the contact point, tangential part.
         let gt = g - normal.scale(g.dot(normal));
-        let big_g = gt - (*wi + *wj).cross(normal).scale(radius);
+        let spin = if ri == rj { (*wi + *wj).cross(normal).scale(ri) } else { (wi.scale(ri) + wj.scale(rj)).cross(normal) };
+        let big_g = gt - spin;
         let q = rough.q;
-        let dv = big_g.scale(q * (1.0 + rough.beta) / (2.0 * (1.0 + q)));
-        *vi -= dv;
-        *vj += dv;
-        // Angular impulse (−R n̂) × (−m dv) on i and (R n̂) × (m dv) on j, over I = q m R².
-        let dw = normal.cross(big_g).scale((1.0 + rough.beta) / (2.0 * radius * (1.0 + q)));
-        *wi += dw;
-        *wj += dw;
-        0.25 * (q / (1.0 + q)) * (1.0 - rough.beta * rough.beta) * big_g.norm2()
+        let k = q * (1.0 + rough.beta) / (1.0 + q);
+        *vi -= big_g.scale(k * si);
+        *vj += big_g.scale(k * sj);
+        // Angular impulse (−R_i n̂) × J on i and (R_j n̂) × (−J) on j, over I = q m R².
+        let nxg = normal.cross(big_g);
+        *wi += nxg.scale((1.0 + rough.beta) / (ri / si * (1.0 + q)));
+        *wj += nxg.scale((1.0 + rough.beta) / (rj / sj * (1.0 + q)));
+        0.5 * si * (q / (1.0 + q)) * (1.0 - rough.beta * rough.beta) * big_g.norm2()
     }
 
     #[inline]

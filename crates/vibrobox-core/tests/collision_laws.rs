@@ -9,7 +9,7 @@
 //! wrong coefficient (a factor ½, a sign, q instead of q/(1+q)) shows up at order one.
 
 use proptest::prelude::*;
-use vibrobox_core::collision::{collide_disks, collide_wall, Roughness};
+use vibrobox_core::collision::{collide_disks, collide_wall, PairBodies, Roughness};
 use vibrobox_core::vec2::Vec2;
 use vibrobox_core::Restitution;
 
@@ -64,7 +64,7 @@ fn collide_pair(
     beta: f64,
 ) -> Option<(Vec2, Vec2, f64, f64, vibrobox_core::collision::Impact)> {
     let (mut a, mut b, mut x, mut y) = (vi, vj, wi, wj);
-    let imp = collide_disks(&mut a, &mut b, &mut x, &mut y, n, r, Roughness { beta, q: Q }, RADIUS)?;
+    let imp = collide_disks(&mut a, &mut b, &mut x, &mut y, n, r, Roughness { beta, q: Q }, &PairBodies::equal(RADIUS))?;
     Some((a, b, x, y, imp))
 }
 
@@ -169,7 +169,7 @@ proptest! {
         let (vi, vj, wi, wj, n) = state;
         prop_assume!((vi - vj).dot(n) >= 0.0);
         let (mut a, mut b, mut x, mut y) = (vi, vj, wi, wj);
-        let imp = collide_disks(&mut a, &mut b, &mut x, &mut y, n, r, Roughness { beta, q: Q }, RADIUS);
+        let imp = collide_disks(&mut a, &mut b, &mut x, &mut y, n, r, Roughness { beta, q: Q }, &PairBodies::equal(RADIUS));
         prop_assert!(imp.is_none());
         prop_assert_eq!((a, b, x, y), (vi, vj, wi, wj));
     }

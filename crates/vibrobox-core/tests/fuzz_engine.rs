@@ -219,6 +219,7 @@ fn config_in(geometry: impl Strategy<Value = Geometry>) -> impl Strategy<Value =
                     velocity_bands,
                     velocity_bins,
                     fields,
+                    species: vec![],
                 }
             },
         )

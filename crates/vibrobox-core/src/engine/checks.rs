@@ -20,7 +20,9 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     pub fn check(&self) -> Result<()> {
         let t = self.now;
         let fail = |what: String| Err(Error::Invariant { time: t, what });
-        let tol = 1e-9 * self.sigma;
+        let d_min = 2.0 * self.kinds.iter().map(|k| k.radius).fold(f64::INFINITY, f64::min);
+        let d_max = 2.0 * self.kinds.iter().map(|k| k.radius).fold(0.0, f64::max);
+        let tol = 1e-9 * d_min;
         if !self.calendar.is_consistent() {
             return fail("calendar order is corrupt".into());
         }
@@ -46,11 +48,13 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         };
         for i in 0..self.n {
             let z = f.z[i];
-            if let Some(top) = self.lid_contact {
+            let radius = self.radius_of(i);
+            if let Some(lid) = self.lid_height {
+                let top = lid - radius;
                 if z > top + tol {
                     return fail(format!("disk {i} above the lid by {:.3e} m", z - top));
                 }
-                let floor = piston + self.radius;
+                let floor = piston + radius;
                 if z < floor - tol - depth {
                     return fail(format!("disk {i} below the piston by {:.3e} m", floor - z));
                 }
@@ -60,12 +64,9 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         for &(k, extent) in &self.side_axes {
             for (i, d) in self.disks.iter().enumerate() {
                 let x = d.at(t, self.gravity).0.axis(k);
-                if x < self.radius - tol || x > extent - self.radius + tol {
-                    return fail(format!(
-                        "disk {i} outside the side walls along axis {k}: {x} not in [{}, {}]",
-                        self.radius,
-                        extent - self.radius
-                    ));
+                let radius = self.radius_of(i);
+                if x < radius - tol || x > extent - radius + tol {
+                    return fail(format!("disk {i} outside the side walls along axis {k}: {x} not in [{radius}, {}]", extent - radius));
                 }
             }
         }
@@ -78,26 +79,27 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let depth = three_d.then_some(self.depth);
         let closed_y = self.side_axes.iter().any(|&(k, _)| k == 1);
         let closed_x = self.side_axes.iter().any(|&(k, _)| k == 0);
-        let mut g = CellGrid::new(self.width, depth, z_min, span, self.sigma, self.period_z.is_some(), self.n)
-            .with_closed_sides(closed_x, closed_y);
+        // Cells as wide as the largest diameter: every touching pair is in one 3 × 3 (× 3) block.
+        let mut g =
+            CellGrid::new(self.width, depth, z_min, span, d_max, self.period_z.is_some(), self.n).with_closed_sides(closed_x, closed_y);
         let at = |i: usize| -> V { from_axes([f.x[i], if three_d { f.y[i] } else { 0.0 }, f.z[i]]) };
         for i in 0..self.n {
             g.insert(i, cell_at(&g, at(i)));
         }
-        let min2 = (self.sigma * (1.0 - 1e-9)).powi(2);
         for i in 0..self.n {
             let mut bad = None;
             let (cells, nc) = g.near_cells(g.cell_of(i));
             for j in cells[..nc].iter().flat_map(|&c| g.members(c as usize)) {
                 if j > i && bad.is_none() {
+                    let sigma = self.radius_of(i) + self.radius_of(j);
                     let d = self.min_image(at(i) - at(j));
-                    if d.norm2() < min2 {
-                        bad = Some((j, self.sigma - d.norm()));
+                    if d.norm2() < (sigma * (1.0 - 1e-9)).powi(2) {
+                        bad = Some((j, sigma - d.norm()));
                     }
                 }
             }
             if let Some((j, o)) = bad {
-                return fail(format!("disks {i} and {j} overlap by {o:.3e} m ({:.3e} d)", o / self.sigma));
+                return fail(format!("disks {i} and {j} overlap by {o:.3e} m ({:.3e} d)", o / d_min));
             }
         }
         // Cell membership.

@@ -1,6 +1,7 @@
 //! One handler per event kind. The collision handlers change velocities and stamps and emit an
 //! [`ImpactRecord`]; they never write into the measurement's sums themselves.
 
+use super::prediction::Candidate;
 use super::state::pair_mut;
 use super::{Bottom, Engine, EventKind, NO_PARTNER};
 use super::{Motion, WallId};
@@ -24,14 +25,15 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let elastic = self.within_contact_time(i, t) || self.within_contact_time(j, t);
         let gn = (self.disks[i].vel - self.disks[j].vel).dot(normal);
         let (r, rough) = if elastic { (1.0, Roughness::SMOOTH) } else { (self.pair_law.coefficient(-gn), self.pair_rough) };
+        let bodies = self.bodies(i, j);
         let (a, b) = pair_mut(&mut self.disks, i, j);
-        let impact = collide_disks(&mut a.vel, &mut b.vel, &mut a.omega, &mut b.omega, normal, r, rough, self.radius);
+        let impact = collide_disks(&mut a.vel, &mut b.vel, &mut a.omega, &mut b.omega, normal, r, rough, &bodies);
         if let Some(imp) = impact {
             self.stamp[i] += 1;
             self.stamp[j] += 1;
             self.last_collision[i] = t;
             self.last_collision[j] = t;
-            let m = self.mass;
+            let m = self.mass_of(i);
             self.observe(ImpactRecord {
                 time: t,
                 between: Contact::Pair { i: i.min(j), j: i.max(j), distance: dist },
@@ -73,17 +75,17 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let wall_speed = wall.normal_velocity(t);
         let approach = (self.disks[i].vel.dot(wall.normal) - wall_speed).abs();
         let (r, rough) = if elastic { (1.0, Roughness::SMOOTH) } else { (wall.law.coefficient(approach), wall.rough) };
+        let (radius, m) = (self.radius_of(i), self.mass_of(i));
         let d = &mut self.disks[i];
-        if let Some(imp) = collide_wall(&mut d.vel, &mut d.omega, wall.normal, wall_speed, r, rough, self.radius) {
+        if let Some(imp) = collide_wall(&mut d.vel, &mut d.omega, wall.normal, wall_speed, r, rough, radius) {
             if let Motion::Piston(Drive::Sine(p)) = wall.motion {
-                let deepest = p.height(t) + self.radius - SKIN;
+                let deepest = p.height(t) + radius - SKIN;
                 if d.pos.z() < deepest {
                     *d.pos.axis_mut(V::DIM - 1) = deepest;
                 }
             }
             self.stamp[i] += 1;
             self.last_collision[i] = t;
-            let m = self.mass;
             self.observe(ImpactRecord {
                 time: t,
                 between: Contact::Wall { i, wall: id },
@@ -137,33 +139,44 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     pub(super) fn on_cell_crossing(&mut self, i: usize) {
         self.counters.cell_crossings += 1;
         let dir = self.slots[i].cell_dir;
-        let grid = &mut self.grid;
-        grid.cross(i, dir);
-        let c = grid.cell_of(i);
-        // Keep the current candidate (even if stale: its stamp will tell), add the new cells.
-        let (mut best_t, mut best_j) = (self.slots[i].pair_time, self.slots[i].partner);
+        self.grid.cross(i, dir);
+        // Keep the current candidate (even if stale: its stamp will tell), add the new cells
+        // (and the large particles, which the new cells may not hold).
+        let mut best = Candidate { time: self.slots[i].pair_time, partner: self.slots[i].partner };
         let mut improved = false;
         let a = self.disks[i];
+        let ra = self.radius_of(i);
+        let mut cells = std::mem::take(&mut self.block_cells);
         let grid = &self.grid;
-        let (cells, nc) = grid.new_near_cells(c, dir);
-        for &cell in &cells[..nc] {
-            for j in grid.members(cell as usize) {
-                if j != i {
-                    if let Some(t) = self.pair_time_with(&a, j) {
-                        if t < best_t || (t == best_t && (j as u32) < best_j) {
-                            best_t = t;
-                            best_j = j as u32;
-                            improved = true;
-                        }
-                    }
+        let c = grid.cell_of(i);
+        let mut consider = |j: usize| {
+            if j != i {
+                if let Some(t) = self.pair_time_with(&a, ra, j) {
+                    improved |= best.offer(t, j);
+                }
+            }
+        };
+        match self.kinds[self.kind[i] as usize].reach {
+            None => {
+                let (fresh, nc) = grid.new_near_cells(c, dir);
+                for &cell in &fresh[..nc] {
+                    grid.members(cell as usize).for_each(&mut consider);
+                }
+                self.large.iter().for_each(|&j| consider(j as usize));
+            }
+            Some(reach) => {
+                grid.new_block_cells(c, dir, reach, &mut cells);
+                for &cell in &cells {
+                    grid.members(cell as usize).for_each(&mut consider);
                 }
             }
         }
+        self.block_cells = cells;
         if improved {
             let s = &mut self.slots[i];
-            s.pair_time = best_t.max(self.now);
-            s.partner = best_j;
-            s.partner_stamp = self.stamp[best_j as usize];
+            s.pair_time = best.time.max(self.now);
+            s.partner = best.partner;
+            s.partner_stamp = self.stamp[best.partner as usize];
         }
         self.predict_cell(i);
         self.schedule(i);
@@ -171,8 +184,10 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
 
     pub(super) fn on_sample(&mut self) {
         let t = self.now;
-        let (m, g) = (self.mass, self.gravity);
-        let half_inertia = 0.5 * V::INERTIA_Q * m * self.radius * self.radius;
+        let g = self.gravity;
+        // Per species: ½ q m R², the factor of ω² in the rotational energy.
+        let half_inertia: Vec<f64> = self.kinds.iter().map(|k| 0.5 * V::INERTIA_Q * k.mass * k.radius * k.radius).collect();
+        let mut heights = vec![0.0; self.measure.species()];
         let measuring = t >= self.measure.start && t < self.measure.end;
         let phase = match self.bottom {
             Bottom::Piston(p) => p.phase(t),
@@ -183,21 +198,33 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let (mut ke, mut rot, mut pe) = (0.0, 0.0, 0.0);
         for k in 0..self.n {
             let d = self.disks[k];
+            let s = self.kind[k] as usize;
+            let m = self.kinds[s].mass;
             let (p, v) = d.at(t, g);
             let e = kinetic(m, v);
             ke += e;
-            rot += V::spin_energy(half_inertia, d.omega);
+            rot += V::spin_energy(half_inertia[s], d.omega);
             pe += m * g * p.z();
             if measuring {
                 let z = match self.period_z {
                     Some(h) => p.z() - h * (p.z() / h).floor(),
                     None => p.z(),
                 };
-                self.measure.profile_disk(z, e, phase_bin);
+                self.measure.profile_disk(z, e, phase_bin, s);
+                if let Some(h) = heights.get_mut(s) {
+                    *h += z;
+                }
             }
         }
         if measuring {
             self.measure.profile_sample(phase_bin);
+            if !heights.is_empty() {
+                let cfg_species = &self.cfg.species;
+                for (h, sp) in heights.iter_mut().zip(cfg_species) {
+                    *h /= sp.particles as f64;
+                }
+                self.measure.record_species_heights(t, &heights);
+            }
         }
         // The observers a config asked for read every particle's state at this time.
         let (block, states) = (self.measure.block_index(t), self.disks.iter().map(|d| d.at(t, g)));

@@ -51,7 +51,7 @@ pub use wall::{Motion, Wall, WallId};
 
 use crate::calendar::{Calendar, TournamentTree};
 use crate::cells::CellGrid;
-use crate::collision::Roughness;
+use crate::collision::{PairBodies, Roughness};
 use crate::config::{BoundarySide, BoundaryZ, EngineConfig, Neighbours};
 use crate::drive::Drive;
 use crate::error::{Error, Result};
@@ -85,11 +85,35 @@ fn cell_stretch_z(cfg: &EngineConfig, span: f64) -> f64 {
     if cfg.dimensions == 3 {
         return 1.0;
     }
-    let density = cfg.particles as f64 * cfg.diameter * cfg.diameter / (cfg.width * span);
+    let density = if !cfg.is_mixture() {
+        let d = cfg.largest_diameter();
+        cfg.particles as f64 * d * d / (cfg.width * span)
+    } else {
+        cfg.size_sum(2) / (cfg.width * span)
+    };
     (CELL_STRETCH_DENSITY / density).clamp(1.0, CELL_STRETCH_MAX)
 }
 
 pub(crate) const NO_PARTNER: u32 = u32::MAX;
+
+/// A species is *large* when its diameter exceeds this many times the smallest: the cells are
+/// then sized for the others, and a large particle looks for its partners in the block of
+/// cells its reach covers, while every other particle looks at the large ones directly. Below
+/// it (a bidisperse mixture of ratio 2, say) every cell is as wide as the largest diameter.
+const LARGE_RATIO: f64 = 2.0;
+/// With more large particles than this, looking at every one of them from every prediction
+/// costs more than cells as wide as the largest diameter: the cells are sized for those then.
+const MAX_LARGE: usize = 64;
+
+/// One species as the engine uses it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Kind {
+    pub radius: f64,
+    pub mass: f64,
+    /// For a large species, how many cells (x, y, z) its neighbourhood reaches: its partners'
+    /// centres are within R + r_max of its own. None: the 3 × 3 (× 3) block.
+    pub reach: Option<[usize; 3]>,
+}
 
 /// The kinds of event, as the loop dispatches them.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -172,9 +196,18 @@ impl Counters {
 pub struct Engine<C: Calendar = TournamentTree, V: Vector = Vec2> {
     pub(crate) cfg: EngineConfig,
     pub(crate) n: usize,
-    pub(crate) radius: f64,
-    pub(crate) sigma: f64,
-    pub(crate) mass: f64,
+    /// The species (one unless the config lists a mixture): radius, mass, reach.
+    pub(crate) kinds: Vec<Kind>,
+    /// Each particle's species, an index into `kinds` (particles are numbered species by
+    /// species, in the config's order).
+    pub(crate) kind: Vec<u8>,
+    /// How species a and b share a collision: `shares[a * S + b]` for i of a, j of b.
+    pub(crate) shares: Vec<PairBodies>,
+    /// The particles larger than a cell (their species has a `reach`): every other particle's
+    /// prediction looks at them, wherever they are.
+    pub(crate) large: Vec<u32>,
+    /// Scratch list of cells for the neighbourhood of a large particle.
+    pub(crate) block_cells: Vec<u32>,
     pub(crate) gravity: f64,
     pub(crate) width: f64,
     pub(crate) half_width: f64,
@@ -192,8 +225,8 @@ pub struct Engine<C: Calendar = TournamentTree, V: Vector = Vec2> {
     pub(crate) skip_partner: bool,
     /// Period in z when periodic.
     pub(crate) period_z: Option<f64>,
-    /// Height at which a disk centre touches the lid.
-    pub(crate) lid_contact: Option<f64>,
+    /// Height of the lid (a particle's centre touches it one radius below).
+    pub(crate) lid_height: Option<f64>,
     pub(crate) bottom: Bottom,
     // The laws and walls follow from the config (workspace: rebuilt from it after a checkpoint).
     pub(crate) pair_law: Restitution,
@@ -253,52 +286,39 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         cfg.validate()?;
         let mut e = Self::skeleton(cfg);
         let cfg = &e.cfg;
-        let radius = e.radius;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(cfg.seed);
-        let (width, depth) = (cfg.width, cfg.depth);
-        let region = match cfg.boundary {
-            BoundaryZ::PistonLid => Region3 {
-                width,
-                depth,
-                z_lo: -cfg.amplitude + radius + start_gap(cfg),
-                z_hi: cfg.height - radius,
-                periodic_z: false,
-                settle_down: cfg.gravity > 0.0,
-            },
-            BoundaryZ::Walls => Region3 {
-                width,
-                depth,
-                z_lo: radius + start_gap(cfg),
-                z_hi: cfg.height - radius,
-                periodic_z: false,
-                settle_down: cfg.gravity > 0.0,
-            },
-            BoundaryZ::Periodic => Region3 { width, depth, z_lo: 0.0, z_hi: cfg.height, periodic_z: true, settle_down: false },
-        };
-        // Side walls: the centres are placed in a periodic box one diameter narrower along each
-        // closed axis, then moved by a radius, so they keep their distances and stay a radius
-        // from the walls.
-        let mut region = region;
         let closed = [cfg.boundary_x == BoundarySide::Walls, V::DIM == 3 && cfg.boundary_y == BoundarySide::Walls];
-        if closed[0] {
-            region.width -= cfg.diameter;
-        }
-        if closed[1] {
-            region.depth -= cfg.diameter;
-        }
-        let (mut positions, mut velocities) = initial_state::<V>(e.n, cfg.diameter, region, cfg.initial_speed, &mut rng)?;
-        for p in positions.iter_mut() {
-            for (k, &c) in closed.iter().enumerate() {
-                if c {
-                    *p.axis_mut(k) += radius;
+        let (mut positions, mut velocities) = (Vec::with_capacity(e.n), Vec::with_capacity(e.n));
+        for (s, region) in placement_regions(cfg).into_iter().enumerate() {
+            let (d, k) = (2.0 * e.kinds[s].radius, e.kinds[s].radius);
+            // Side walls: the centres are placed in a periodic box one diameter narrower along
+            // each closed axis, then moved by a radius, so they keep their distances and stay a
+            // radius from the walls.
+            let mut region = region;
+            if closed[0] {
+                region.width -= d;
+            }
+            if closed[1] {
+                region.depth -= d;
+            }
+            let count = if cfg.is_mixture() { cfg.species[s].particles } else { e.n };
+            let (mut p, v) = initial_state::<V>(count, d, region, cfg.initial_speed, &mut rng)?;
+            for p in p.iter_mut() {
+                for (axis, &c) in closed.iter().enumerate() {
+                    if c {
+                        *p.axis_mut(axis) += k;
+                    }
                 }
             }
+            positions.append(&mut p);
+            velocities.extend(v);
         }
         // Zero total momentum along every axis where it is conserved: x and y unless closed by
         // side walls, z only in a periodic box without gravity.
         let mut conserved = [!closed[0], !closed[1], false];
         conserved[V::DIM - 1] = cfg.boundary == BoundaryZ::Periodic && cfg.gravity == 0.0;
-        remove_drift(&mut velocities, &conserved[..V::DIM], cfg.initial_speed);
+        let masses: Option<Vec<f64>> = cfg.is_mixture().then(|| (0..e.n).map(|i| e.mass_of(i)).collect());
+        remove_drift(&mut velocities, &conserved[..V::DIM], cfg.initial_speed, masses.as_deref());
         e.disks = positions.iter().zip(&velocities).map(|(&pos, &vel)| Disk { pos, vel, t: 0.0, omega: V::Spin::default() }).collect();
         e.start();
         Ok(e)
@@ -347,17 +367,18 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         if let Some((k, _)) = all.iter().enumerate().find(|(_, c)| c.iter().any(|v| !v.is_finite())) {
             return refuse(format!("{} holds a value that is not a finite number", ["x", "y", "z", "vx", "vy", "vz", "omega"][k]));
         }
-        let (r, cfg) = (e.radius, &e.cfg);
-        let tol = 1e-9 * cfg.diameter;
-        // Where a centre may be at t = 0, the piston at its lowest point.
-        let (z_lo, z_hi) = match cfg.boundary {
-            BoundaryZ::PistonLid => (-cfg.amplitude + r, cfg.height - r),
-            BoundaryZ::Walls => (r, cfg.height - r),
-            BoundaryZ::Periodic => (f64::NEG_INFINITY, f64::INFINITY),
-        };
+        let cfg = &e.cfg;
+        let tol = 1e-9 * cfg.smallest_diameter();
         let sides = [(cfg.boundary_x, cfg.width), (cfg.boundary_y, cfg.depth)];
         let mut disks = Vec::with_capacity(n);
         for i in 0..n {
+            let r = e.radius_of(i);
+            // Where its centre may be at t = 0, the piston at its lowest point.
+            let (z_lo, z_hi) = match cfg.boundary {
+                BoundaryZ::PistonLid => (-cfg.amplitude + r, cfg.height - r),
+                BoundaryZ::Walls => (r, cfg.height - r),
+                BoundaryZ::Periodic => (f64::NEG_INFINITY, f64::INFINITY),
+            };
             let y = if three_d { start.y[i] } else { 0.0 };
             let mut p: V = from_axes([start.x[i], y, start.z[i]]);
             for (k, &(side, extent)) in sides.iter().enumerate().take(V::DIM - 1) {
@@ -396,14 +417,16 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     /// engine places its disks into it; a checkpoint fills in its saved state.
     pub(crate) fn skeleton(cfg: EngineConfig) -> Self {
         let n = cfg.particles;
-        let radius = 0.5 * cfg.diameter;
+        let species = cfg.species_list();
+        // The floor's contact height is a particle's radius above it (one species: the bits of
+        // before mixtures).
         let (z_min, span) = match cfg.boundary {
             BoundaryZ::PistonLid => (-cfg.amplitude, cfg.height + cfg.amplitude),
             BoundaryZ::Walls | BoundaryZ::Periodic => (0.0, cfg.height),
         };
         let bottom = match cfg.boundary {
             BoundaryZ::PistonLid if cfg.amplitude > 0.0 => Bottom::Piston(Drive::new(cfg.waveform, cfg.amplitude, cfg.frequency)),
-            BoundaryZ::PistonLid | BoundaryZ::Walls => Bottom::Floor(radius),
+            BoundaryZ::PistonLid | BoundaryZ::Walls => Bottom::Floor(0.0),
             BoundaryZ::Periodic => Bottom::Open,
         };
         let periodic = cfg.boundary == BoundaryZ::Periodic;
@@ -448,15 +471,42 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let all_pairs = cfg.neighbours == Neighbours::AllPairs;
         // The twin is a grid of one cell: every disk is every disk's candidate, and the only
         // "cell crossings" are through the periodic faces, where the disk is predicted again.
-        let cell = if all_pairs { cfg.width.max(span) * 2.0 } else { cfg.diameter };
+        // Cells are sized for the largest particle that is not large; the large ones, if there
+        // are few enough, reach across several cells.
+        let d_min = cfg.smallest_diameter();
+        let is_large = |d: f64| d > LARGE_RATIO * d_min;
+        let large_count: usize = species.iter().filter(|s| is_large(s.diameter)).map(|s| s.particles).sum();
+        let with_large = !all_pairs && large_count > 0 && large_count <= MAX_LARGE;
+        let sized_for = species.iter().map(|s| s.diameter).filter(|&d| !with_large || !is_large(d)).fold(0.0, f64::max);
+        let cell = if all_pairs { cfg.width.max(span) * 2.0 } else { sized_for };
         let depth = three_d.then_some(cfg.depth);
         let grid = CellGrid::with_sides(cfg.width, depth, z_min, span, [cell, cell, cell * cell_stretch_z(&cfg, span)], periodic, n)
             .with_closed_sides(closed_x, closed_y);
+        let r_max = 0.5 * cfg.largest_diameter();
+        let kinds: Vec<Kind> = species
+            .iter()
+            .map(|s| {
+                let radius = 0.5 * s.diameter;
+                // Partners' centres are within R + r_max; a centre k cells away along an axis
+                // is more than (k − 1) cells away.
+                let cells = |side: f64| (((radius + r_max) * (1.0 + 1e-9)) / side).ceil().max(1.0) as usize;
+                let reach = (with_large && is_large(s.diameter)).then(|| [cells(grid.cell_w), cells(grid.cell_d), cells(grid.cell_h)]);
+                Kind { radius, mass: s.mass, reach }
+            })
+            .collect();
+        let kind: Vec<u8> = species.iter().enumerate().flat_map(|(k, s)| std::iter::repeat(k as u8).take(s.particles)).collect();
+        let shares = kinds.iter().flat_map(|a| kinds.iter().map(|b| PairBodies::new([a.mass, b.mass], [a.radius, b.radius]))).collect();
+        let large = (0..n).filter(|&i| kinds[kind[i] as usize].reach.is_some()).map(|i| i as u32).collect();
+        // How many cells the widest neighbourhood spans along each axis: a periodic axis with
+        // fewer than 2k + 2 cells holds two images of a partner in it (k = 1: fewer than 4).
+        let widest = |a: usize| kinds.iter().filter_map(|k| k.reach).map(|r| r[a]).max().unwrap_or(1);
+        let narrow = |cells: usize, a: usize| cells < 2 * widest(a) + 2;
         let cross_section = if three_d { cfg.width * cfg.depth } else { cfg.width };
         let end = cfg.warmup_seconds + cfg.measure_seconds;
         let phase_bins = if matches!(bottom, Bottom::Piston(_)) { cfg.phase_bins } else { 0 };
         let measure =
-            Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cross_section);
+            Measurement::new(cfg.warmup_seconds, end, cfg.blocks, z_min, z_min + span, cfg.profile_bins, phase_bins, cross_section)
+                .with_species(cfg.species.len());
         let period_z = periodic.then_some(cfg.height);
         let dims = cfg.dimensions as usize;
         let velocities = cfg.velocity_histograms.then(|| {
@@ -464,17 +514,21 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             VelocityHistograms::new(dims, bins, bands, z_min, z_min + span, period_z, blocks, 0.5 * cfg.warmup_seconds)
         });
         let coarse_fields = (cfg.fields.len() == 2).then(|| {
-            let (w, depth, m) = (cfg.width, cfg.depth, cfg.mass);
+            let (w, depth, m) = (cfg.width, cfg.depth, kinds[0].mass);
             Fields::new(dims, cfg.fields[0], cfg.fields[1], w, depth, z_min, z_min + span, period_z, m, cfg.blocks, phase_bins)
         });
         // + 0.0 turns −0.0 into +0.0: the calendar orders times by their bits.
         let mut snapshot_times: Vec<f64> = cfg.snapshot_times.iter().map(|t| t + 0.0).collect();
         snapshot_times.sort_by(f64::total_cmp);
+        let (narrow_x, narrow_y, narrow_z) =
+            (!closed_x && narrow(grid.nx, 0), three_d && !closed_y && narrow(grid.ny, 1), periodic && narrow(grid.nz, 2));
         Engine {
             n,
-            radius,
-            sigma: cfg.diameter,
-            mass: cfg.mass,
+            kinds,
+            kind,
+            shares,
+            large,
+            block_cells: Vec::new(),
             gravity: cfg.gravity,
             width: cfg.width,
             // A closed axis has no periodic images: its minimum image is the separation itself.
@@ -482,12 +536,12 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             depth: if three_d { cfg.depth } else { 0.0 },
             half_depth: if !three_d || closed_y { f64::INFINITY } else { 0.5 * cfg.depth },
             cross_section,
-            narrow_x: !closed_x && grid.nx < 4,
-            narrow_y: three_d && !closed_y && grid.ny < 4,
-            narrow_z: periodic && grid.nz < 4,
-            skip_partner: !all_pairs && (closed_x || grid.nx >= 4) && (!three_d || closed_y || grid.ny >= 4) && (!periodic || grid.nz >= 4),
+            narrow_x,
+            narrow_y,
+            narrow_z,
+            skip_partner: !all_pairs && !narrow_x && !narrow_y && !narrow_z,
             period_z,
-            lid_contact: (!periodic).then_some(cfg.height - radius),
+            lid_height: (!periodic).then_some(cfg.height),
             bottom,
             pair_law: cfg.pair_law,
             pair_rough: rough(cfg.pair_tangential_restitution),
@@ -663,4 +717,57 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             EventKind::CellCrossing { i }
         }
     }
+}
+
+/// Where each species' centres are placed at t = 0, from the bottom up in the order the config
+/// lists them. One species: the whole box. A mixture: one horizontal band per species, as tall
+/// as its share of the particles' volume (Σ N d² in 2D, N d³ in 3D) makes it, and at least one
+/// of its diameters; the bands stack with a small gap, so no two species touch.
+fn placement_regions(cfg: &EngineConfig) -> Vec<Region3> {
+    let (width, depth) = (cfg.width, cfg.depth);
+    let settle_down = cfg.gravity > 0.0;
+    // The free range of the particles' surfaces: from the piston's lowest point (or the floor)
+    // to the lid, or one period.
+    let (bottom, top, periodic) = match cfg.boundary {
+        BoundaryZ::PistonLid => (-cfg.amplitude, cfg.height, false),
+        BoundaryZ::Walls => (0.0, cfg.height, false),
+        BoundaryZ::Periodic => (0.0, cfg.height, true),
+    };
+    let gap = start_gap(cfg);
+    if !cfg.is_mixture() {
+        let radius = 0.5 * cfg.largest_diameter();
+        let region = if periodic {
+            Region3 { width, depth, z_lo: 0.0, z_hi: cfg.height, periodic_z: true, settle_down: false }
+        } else {
+            Region3 { width, depth, z_lo: bottom + radius + gap, z_hi: top - radius, periodic_z: false, settle_down }
+        };
+        return vec![region];
+    }
+    let dim = cfg.dimensions as i32;
+    let span = top - bottom;
+    let size: Vec<f64> = cfg.species.iter().map(|s| s.particles as f64 * s.diameter.powi(dim)).collect();
+    let total: f64 = size.iter().sum();
+    // Each band's least height: one diameter and the gap below it.
+    let least: Vec<f64> = cfg.species.iter().map(|s| s.diameter * (1.0 + 1e-6) + gap).collect();
+    let mut height: Vec<f64> = size.iter().zip(&least).map(|(w, m)| (span * w / total).max(*m)).collect();
+    let over: f64 = height.iter().sum::<f64>() - span;
+    if over > 0.0 {
+        // Take the excess from the bands above their least height, in proportion.
+        let spare: f64 = height.iter().zip(&least).map(|(h, m)| h - m).sum();
+        for (h, m) in height.iter_mut().zip(&least) {
+            *h -= (*h - m) / spare * over;
+        }
+    }
+    let mut cursor = bottom;
+    cfg.species
+        .iter()
+        .zip(height)
+        .map(|(s, h)| {
+            let r = 0.5 * s.diameter;
+            let z_lo = cursor + r + gap;
+            let z_hi = (cursor + h - r).max(z_lo);
+            cursor += h;
+            Region3 { width, depth, z_lo, z_hi, periodic_z: false, settle_down }
+        })
+        .collect()
 }

@@ -61,6 +61,11 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                 out.insert(format!("{name}_err"), e);
             }
         }
+        // Mixtures: each species' mean height, named after it.
+        for (sp, (z, e)) in self.cfg.species.iter().zip(self.measure.species_heights(self.now)) {
+            out.insert(format!("mean_height.{}", sp.name), z);
+            out.insert(format!("mean_height.{}_err", sp.name), e);
+        }
         for o in schema::in_table(Table::Summary) {
             match o.kind {
                 Kind::Mean => {}

@@ -18,36 +18,52 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         self.schedule(i);
     }
 
-    /// Best pair candidate of disk i among its neighbours, other than `skip`.
+    /// Best pair candidate of disk i among its neighbours, other than `skip`: the particles in
+    /// the block of cells around its own (its reach's block, for a large one), and the large
+    /// particles wherever they are.
     pub(super) fn predict_pair(&mut self, i: usize, skip: usize) {
-        let (mut best_t, mut best_j) = (f64::INFINITY, NO_PARTNER);
+        let mut best = Candidate::NONE;
         let a = self.disks[i];
+        let ra = self.radius_of(i);
+        let mut cells = std::mem::take(&mut self.block_cells);
         let g = &self.grid;
-        let (cells, nc) = g.near_cells(g.cell_of(i));
-        for &c in &cells[..nc] {
-            for j in g.members(c as usize) {
-                if j != i && j != skip {
-                    if let Some(t) = self.pair_time_with(&a, j) {
-                        if t < best_t || (t == best_t && (j as u32) < best_j) {
-                            best_t = t;
-                            best_j = j as u32;
-                        }
-                    }
+        let c = g.cell_of(i);
+        let mut consider = |j: usize| {
+            if j != i && j != skip {
+                if let Some(t) = self.pair_time_with(&a, ra, j) {
+                    best.offer(t, j);
+                }
+            }
+        };
+        match self.kinds[self.kind[i] as usize].reach {
+            None => {
+                let (cells, nc) = g.near_cells(c);
+                for &cell in &cells[..nc] {
+                    g.members(cell as usize).for_each(&mut consider);
+                }
+                self.large.iter().for_each(|&j| consider(j as usize));
+            }
+            Some(reach) => {
+                g.block(c, reach, &mut cells);
+                for &cell in &cells {
+                    g.members(cell as usize).for_each(&mut consider);
                 }
             }
         }
+        self.block_cells = cells;
         let s = &mut self.slots[i];
-        s.pair_time = best_t.max(self.now);
-        s.partner = best_j;
-        s.partner_stamp = if best_j == NO_PARTNER { 0 } else { self.stamp[best_j as usize] };
+        s.pair_time = best.time.max(self.now);
+        s.partner = best.partner;
+        s.partner_stamp = if best.partner == NO_PARTNER { 0 } else { self.stamp[best.partner as usize] };
     }
 
-    /// Contact time of disk `a` (a copy of a stored state) with disk j on their current
-    /// trajectories, computed at the later of their local times, so that it does not depend on
-    /// who asks, or when: the pair (i, j) gives the same bits as (j, i).
+    /// Contact time of disk `a` (a copy of a stored state, of radius `ra`) with disk j on
+    /// their current trajectories, computed at the later of their local times, so that it does
+    /// not depend on who asks, or when: the pair (i, j) gives the same bits as (j, i).
     #[inline(always)]
-    pub(super) fn pair_time_with(&self, a: &Disk<V>, j: usize) -> Option<f64> {
+    pub(super) fn pair_time_with(&self, a: &Disk<V>, ra: f64, j: usize) -> Option<f64> {
         let b = &self.disks[j];
+        let sigma = ra + self.radius_of(j);
         let tr = if b.t > a.t { b.t } else { a.t };
         let (pa, va) = a.at(tr, self.gravity);
         let (pb, vb) = b.at(tr, self.gravity);
@@ -56,11 +72,12 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         // at tr, which may lie long before now. Gravity cancels in the relative motion.
         let shift = self.image_shift(dr + dv.scale(self.now - tr));
         let d0 = dr - shift;
-        let mut t = toi_disk_disk(d0, dv, self.sigma);
+        let mut t = toi_disk_disk(d0, dv, sigma);
         // Where the block of cells can hold more than one image of a partner — the twin's single
-        // cell, or a box fewer than four cells across — the neighbouring images are predicted
-        // too. Each disk stays in its cell (within one period) between its events, so the
-        // separation moves by less than two periods: images up to two away suffice.
+        // cell, or a box fewer than four cells across (more, for a large particle's block) —
+        // the neighbouring images are predicted too. Each disk stays in its cell (within one
+        // period) between its events, so the separation moves by less than two periods: images
+        // up to two away suffice.
         if self.narrow_x || self.narrow_y || self.narrow_z {
             let kx_max = if self.narrow_x { 2 } else { 0 };
             let ky_max = if self.narrow_y { 2 } else { 0 };
@@ -71,7 +88,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                     for kz in -kz_max..=kz_max {
                         if (kx, ky, kz) != (0, 0, 0) {
                             let image: V = from_axes([kx as f64 * self.width, ky as f64 * self.depth, kz as f64 * hz]);
-                            t = earlier(t, toi_disk_disk(d0 + image, dv, self.sigma));
+                            t = earlier(t, toi_disk_disk(d0 + image, dv, sigma));
                         }
                     }
                 }
@@ -84,16 +101,15 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     pub(super) fn predict_wall(&mut self, i: usize, not_before: f64) {
         let d = self.disks[i];
         let (z, vz, g) = (d.pos.z(), d.vel.z(), self.gravity);
-        let lid = self.lid_contact.and_then(|h| toi_disk_lid(z, vz, g, h)).map(|tau| (d.t + tau, WallEvent::Lid));
+        let radius = self.radius_of(i);
+        let lid = self.lid_height.and_then(|h| toi_disk_lid(z, vz, g, h - radius)).map(|tau| (d.t + tau, WallEvent::Lid));
         let bottom = match self.bottom {
-            Bottom::Floor(c) => toi_disk_floor(z, vz, g, c).map(|tau| (d.t + tau, WallEvent::Piston)),
-            Bottom::Piston(p) => {
-                match p.contact(&PistonQuery { flight: Flight { t: d.t, z, vz }, gravity: g, radius: self.radius, not_before }) {
-                    PistonContact::At(t) => Some((t, WallEvent::Piston)),
-                    PistonContact::SearchAgainAt(t) => Some((t, WallEvent::PistonSearch)),
-                    PistonContact::Never => None,
-                }
-            }
+            Bottom::Floor(h) => toi_disk_floor(z, vz, g, h + radius).map(|tau| (d.t + tau, WallEvent::Piston)),
+            Bottom::Piston(p) => match p.contact(&PistonQuery { flight: Flight { t: d.t, z, vz }, gravity: g, radius, not_before }) {
+                PistonContact::At(t) => Some((t, WallEvent::Piston)),
+                PistonContact::SearchAgainAt(t) => Some((t, WallEvent::PistonSearch)),
+                PistonContact::Never => None,
+            },
             Bottom::Open => None,
         };
         let (mut t, mut wall) = match (lid, bottom) {
@@ -107,7 +123,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             (Some(a), None) | (None, Some(a)) => a,
             (None, None) => (f64::INFINITY, WallEvent::None),
         };
-        if let Some((ts, side)) = self.side_contact(&d) {
+        if let Some((ts, side)) = self.side_contact(&d, radius) {
             if ts < t {
                 (t, wall) = (ts, WallEvent::Side(side));
             }
@@ -121,15 +137,15 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     /// radius from the wall it moves towards (horizontal motion is uniform, so the time is
     /// exact). A disk moving away from a wall — one that just bounced off it, at contact and
     /// separating — does not meet it.
-    fn side_contact(&self, d: &Disk<V>) -> Option<(f64, WallId)> {
+    fn side_contact(&self, d: &Disk<V>, radius: f64) -> Option<(f64, WallId)> {
         let mut best: Option<(f64, WallId)> = None;
         for &(k, extent) in &self.side_axes {
             let (x, v) = (d.pos.axis(k), d.vel.axis(k));
             let (lo, hi) = WallId::sides(k);
             let hit = if v < 0.0 {
-                Some(((self.radius - x) / v, lo))
+                Some(((radius - x) / v, lo))
             } else if v > 0.0 {
-                Some(((extent - self.radius - x) / v, hi))
+                Some(((extent - radius - x) / v, hi))
             } else {
                 None
             };
@@ -207,5 +223,29 @@ fn earlier(a: Option<f64>, b: Option<f64>) -> Option<f64> {
         (Some(x), Some(y)) => Some(if y < x { y } else { x }),
         (x, None) => x,
         (None, y) => y,
+    }
+}
+
+/// The best pair candidate found so far: the earliest time, ties to the lower index, so that
+/// the result does not depend on the order the candidates come in.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Candidate {
+    pub time: f64,
+    pub partner: u32,
+}
+
+impl Candidate {
+    pub const NONE: Candidate = Candidate { time: f64::INFINITY, partner: NO_PARTNER };
+
+    /// Takes (t, j) if it is better; says whether it did.
+    #[inline(always)]
+    pub fn offer(&mut self, t: f64, j: usize) -> bool {
+        if t < self.time || (t == self.time && (j as u32) < self.partner) {
+            self.time = t;
+            self.partner = j as u32;
+            true
+        } else {
+            false
+        }
     }
 }

@@ -4,6 +4,7 @@
 use super::{Engine, NO_PARTNER};
 use crate::calendar::Calendar;
 use crate::cells::CellGrid;
+use crate::collision::PairBodies;
 use crate::config::EngineConfig;
 use crate::drive::Drive;
 use crate::vec2::Vec2;
@@ -87,7 +88,7 @@ impl Slot {
 pub(crate) enum Bottom {
     /// The moving piston, on either waveform.
     Piston(Drive),
-    /// A fixed floor; the disk centre touches it at this height.
+    /// A fixed floor at this height (a centre touches it one radius above).
     Floor(f64),
     Open,
 }
@@ -111,6 +112,24 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         d.pos = p;
         d.vel = v;
         d.t = t;
+    }
+
+    /// Radius of particle i [m].
+    #[inline(always)]
+    pub(super) fn radius_of(&self, i: usize) -> f64 {
+        self.kinds[self.kind[i] as usize].radius
+    }
+
+    /// Mass of particle i [kg].
+    #[inline(always)]
+    pub(super) fn mass_of(&self, i: usize) -> f64 {
+        self.kinds[self.kind[i] as usize].mass
+    }
+
+    /// The mass shares and radii of particles i and j, for their collision.
+    #[inline]
+    pub(super) fn bodies(&self, i: usize, j: usize) -> PairBodies {
+        self.shares[self.kind[i] as usize * self.kinds.len() + self.kind[j] as usize]
     }
 
     #[inline]
@@ -152,7 +171,8 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
 /// How far above the floor or piston the lowest disks start: START_GAP diameters, or less in a
 /// box with less room than that.
 pub(super) fn start_gap(cfg: &EngineConfig) -> f64 {
-    (START_GAP * cfg.diameter).min(0.25 * (cfg.height - cfg.diameter)).max(0.0)
+    let (small, large) = (cfg.smallest_diameter(), cfg.largest_diameter());
+    (START_GAP * small).min(0.25 * (cfg.height - large)).max(0.0)
 }
 
 /// The cell of grid `g` holding position `p` (y ignored in 2D).
