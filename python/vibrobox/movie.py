@@ -184,17 +184,17 @@ class Scene:
         data_aspect = (self.ylim[1] - self.ylim[0]) / (self.xlim[1] - self.xlim[0])
         # A picture too narrow for the time, phase and frame on one line (a tall box, such as
         # the view above an open top) gets them on two, under a taller top margin.
-        for self.label_lines, top in ((1, 0.5), (2, 0.75)):
+        for self.label_lines, margin_top in ((1, 0.5), (2, 0.75)):
             fig_w = width_px / dpi
             axes_w = fig_w - left - right
             axes_h = axes_w * data_aspect
-            if (axes_h + top + bottom) * dpi > max_height_px:
-                axes_h = max_height_px / dpi - top - bottom
+            if (axes_h + margin_top + bottom) * dpi > max_height_px:
+                axes_h = max_height_px / dpi - margin_top - bottom
                 axes_w = axes_h / data_aspect
                 fig_w = axes_w + left + right
             if fig_w >= _ONE_LINE_LABEL_INCHES:
                 break
-        fig_h = axes_h + top + bottom
+        fig_h = axes_h + margin_top + bottom
         w16, h16 = (max(16, 16 * round(v * dpi / 16)) for v in (fig_w, fig_h))
         self.size = (w16, h16)
         fig = self.figure = Figure(figsize=(w16 / dpi, h16 / dpi), dpi=dpi)
@@ -245,7 +245,7 @@ class Scene:
             ax.apply_aspect()
             pos = ax.get_position()
             bar.ax.set_position((pos.x1 + 0.25 / fig_w, pos.y0, 0.18 / fig_w, pos.height))
-        self.label = fig.text(left / fig_w, 1 - (top - 0.2) / fig_h, "", fontsize=11,
+        self.label = fig.text(left / fig_w, 1 - (margin_top - 0.2) / fig_h, "", fontsize=11,
                               va="center", family="monospace")
 
     def draw(self, frame: Mapping[str, Any], index: int | None = None,
