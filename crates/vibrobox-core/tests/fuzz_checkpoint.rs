@@ -189,6 +189,8 @@ fn forged_states_with_valid_checksums_are_refused_by_name() {
         });
         forged(name, &good, "a wrong sample count", "samples", |s| s.counters.samples += 1);
         forged(name, &good, "a NaN clock", "clock", |s| s.now = f64::NAN);
+        forged(name, &good, "a profile top the config does not give", "profile top", |s| s.profile_top = Some(1.0));
+        forged(name, &good, "a warm-up maximum in a box that does not follow it", "highest centre", |s| s.highest = 0.5);
         forged(name, &good, "a config that fails validation", "config", |s| {
             s.config_json = s.config_json.replacen("\"diameter\":", "\"diameter\":-", 1)
         });
@@ -227,5 +229,23 @@ fn forged_states_with_valid_checksums_are_refused_by_name() {
                 }
             }
         });
+    }
+}
+
+/// The open top's own state: a saved profile top that is no height above the piston's lowest
+/// position, and a warm-up maximum that is not a number, are refused by name.
+#[test]
+fn forged_open_top_states_are_refused_by_name() {
+    let cfg = EngineConfig { boundary: vibrobox_core::BoundaryZ::Piston, ..EngineConfig::paper_bed(1.0) };
+    for stop in [0.2, 0.6] {
+        let mut e = Engine::new(cfg.clone()).unwrap();
+        e.advance(stop, u64::MAX).unwrap();
+        let good = e.save_checkpoint().unwrap();
+        let back: Engine = Engine::load_checkpoint(&good).unwrap();
+        assert_eq!(back.summary()["profile_height"].to_bits(), e.summary()["profile_height"].to_bits());
+        let name = if stop < cfg.warmup_seconds { "open top in its warm-up" } else { "open top measuring" };
+        forged(name, &good, "a profile top below the piston", "not a finite height", |s| s.profile_top = Some(-1.0));
+        forged(name, &good, "a NaN profile top", "not a finite height", |s| s.profile_top = Some(f64::NAN));
+        forged(name, &good, "a NaN warm-up maximum", "highest centre", |s| s.highest = f64::NAN);
     }
 }
