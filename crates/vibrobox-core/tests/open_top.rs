@@ -300,3 +300,32 @@ fn a_3d_open_top_runs_with_check_every_2000_events() {
     }
     assert_eq!(e.counters().lid_collisions, 0);
 }
+
+/// The paper's bed of 100 small disks (n = 2, L = 10 cm) with one intruder of 3 diameters and
+/// 9 masses (a disk of the same density), on the open top.
+fn open_intruder_bed() -> EngineConfig {
+    use vibrobox_core::config::Species;
+    let mut base = EngineConfig::paper_bed(2.0);
+    (base.width, base.height, base.boundary) = (0.1, 0.1, BoundaryZ::Piston);
+    let list = vec![
+        Species { name: "intruder".into(), particles: 1, diameter: 0.006, mass: 9.0 * 3e-5 },
+        Species { name: "bed".into(), particles: 100, diameter: 0.002, mass: 3e-5 },
+    ];
+    EngineConfig { particles: 101, diameter: 0.0, mass: 0.0, species: list, ..base }
+}
+
+/// A mixture on the open top: the twins agree bit for bit (the intruder, a large particle,
+/// is every small one's candidate wherever it flies), and the weight of every species is
+/// carried: P_piston = (Σ_s N_s m_s) g / L = 0.3205 N/m within 3σ and 2 %. Over τ = 20 s the
+/// change of the momentum bounds the difference by M × 2 × 2V / (τ L) = 4 % at worst.
+#[test]
+fn a_mixture_on_the_open_top_is_exact_and_carried() {
+    let cfg = open_intruder_bed();
+    let collisions = if cfg!(debug_assertions) { 5_000 } else { 50_000 };
+    compare::<vibrobox_core::vec2::Vec2>("open-top mixture", cfg.clone(), 50_000, collisions);
+    let Run { summary: s, cfg, .. } = run::<vibrobox_core::vec2::Vec2>(cfg, 20.0);
+    let weight = cfg.species.iter().map(|k| k.particles as f64 * k.mass).sum::<f64>() * cfg.gravity / cfg.width;
+    let (pp, err) = (s["piston_pressure"], s["piston_pressure_err"]);
+    eprintln!("open-top mixture: P_piston = {pp:.6} ± {err:.6}, weight / L = {weight:.6} ({:+.3} %)", 100.0 * (pp / weight - 1.0));
+    assert!((pp - weight).abs() <= 3.0 * err && (pp - weight).abs() <= 0.02 * weight, "P_piston = {pp} ± {err}, weight {weight}");
+}
