@@ -15,7 +15,7 @@
 //!   (1e-9 of the energy injected) with ΔE from the frames.
 //! - Differential (exact): tree vs heap calendar and cell grid vs all pairs, bit for bit, on an
 //!   open-top bed whose grid is lower than most flights (most disks spend time in the open top
-//!   row).
+//!   row), and on a mixture (an intruder among small disks), whose balance is checked too.
 //! - The profiles' range: the default top is the highest point any centre reached during the
 //!   warm-up, at least the highest centre seen in snapshots every 0.5 ms and above it by less
 //!   than the way a disk flies in half that time (|v| ≤ 2 m/s: 0.5 mm); a given
