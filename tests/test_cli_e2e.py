@@ -31,7 +31,8 @@ EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
 def test_there_are_examples() -> None:
     assert {p.name for p in EXAMPLES} >= {"paper_bed.toml", "fig3_rv.toml", "fig3_r07.toml",
                                           "elastic_periodic.toml", "bed_3d.toml",
-                                          "sine_bed.toml", "walled_bed.toml"}
+                                          "sine_bed.toml", "walled_bed.toml",
+                                          "brazil_nut.toml"}
 
 
 @pytest.mark.parametrize("example", EXAMPLES, ids=[p.stem for p in EXAMPLES])
@@ -64,8 +65,11 @@ def test_example_runs_and_writes_every_file(example: Path, tmp_path: Path) -> No
     assert {"time", "kinetic_energy", "measuring"} <= set(series.columns)
     assert len(series) > 0
     profiles = pd.read_parquet(out / "profiles.parquet")
-    assert list(profiles.columns) == ["z", "density", "kinetic_energy"]
-    assert len(profiles) == cfg.output.profile_bins
+    assert list(profiles.columns) == ["species", "z", "density", "kinetic_energy"]
+    # The rows of all particles, then (a mixture) those of each species.
+    species = [sp["name"] for sp in cfg.resolved.species]
+    assert list(dict.fromkeys(profiles["species"])) == ["all", *species]
+    assert len(profiles) == cfg.output.profile_bins * (1 + len(species))
     phase = pd.read_parquet(out / "profiles_phase.parquet")
     assert len(phase) == cfg.resolved.phase_bins * cfg.output.profile_bins
 

@@ -75,7 +75,8 @@ def test_run_returns_frames_and_a_full_summary() -> None:
     assert list(ts["measuring"]) == [0.1 <= t < 0.3 - 1e-12 for t in ts["time"]]
     assert ts["measuring"].sum() == 4 * 8
     assert result.timeseries["measuring"].dtype == bool
-    assert list(result.profiles.columns) == ["z", "density", "kinetic_energy"]
+    assert list(result.profiles.columns) == ["species", "z", "density", "kinetic_energy"]
+    assert set(result.profiles["species"]) == {"all"}
     assert len(result.profiles) == 50
     assert list(result.profiles_phase.columns) == ["phase", "z", "density", "kinetic_energy"]
     assert len(result.profiles_phase) == 8 * 50

@@ -178,10 +178,11 @@ def test_the_schema_takes_its_bounds_from_the_engine() -> None:
         return out
 
     # output.fields is a list (resolve checks its entries against the engine's fields bound,
-    # and the cells against field_sums: test_the_fields_bounds_are_the_same_on_both_sides).
+    # and the cells against field_sums: test_the_fields_bounds_are_the_same_on_both_sides);
+    # size_ratio is a derived quantity of the species list, which resolve checks.
     user_to_engine = {v: k for k, v in ENGINE_KEYS.items() if k in _core.limits()
                       and k not in ("samples", "area_fraction", "volume_fraction", "phase_bins",
-                                    "fields", "field_sums")}
+                                    "fields", "field_sums", "size_ratio")}
     checked = 0
     for path, model in TABLES.items():
         for name in model.model_fields:

@@ -102,6 +102,8 @@ class Profiles(TypedDict):
     phase: FloatArray
     phase_density: FloatArray
     phase_kinetic_energy: FloatArray
+    species_density: FloatArray
+    species_kinetic_energy: FloatArray
 
 class VelocityHistograms(TypedDict):
     """The velocity histograms in long form, one row per (band, component, bin): the groups

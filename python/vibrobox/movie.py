@@ -6,7 +6,7 @@ piston (or bottom wall) and the lid (or top wall) at their heights at that frame
 the piston's phase, and the periodic images at the x edges: a disk crossing x = 0 or x = L is
 drawn on both sides, clipped to the box. Colours: ``speed`` (|v|, with a colour bar),
 ``rotation`` (ω, diverging, with a colour bar), ``id`` (each disk its own colour, to follow
-grains) or ``species`` (one colour per species; one species today).
+grains) or ``species`` (one colour per species of a mixture).
 
 The drawing is written for a *projection* of the snapshot onto the picture plane
 (:data:`PROJECTIONS`): the side view ``xz`` (horizontal x, vertical z, walls drawn) and the top
@@ -93,7 +93,9 @@ class _Box:
     """The box as drawn: width, the vertical range shown, and what closes it."""
 
     width: float
-    diameter: float
+    diameter: float  # the largest
+    diameters: tuple[float, ...]  # each particle's
+    species: tuple[int, ...]  # each particle's species index
     bottom: float  # lowest height shown (the piston's lowest position, or the floor)
     top: float  # highest height shown (the lid, or the top of the box)
     boundary: str
@@ -108,7 +110,9 @@ def _box(cfg: Config, projection: Projection) -> _Box:
         top = r.height
     else:  # the top view: across and deep; the depth of a 3D box, else the width
         bottom, top = 0.0, float(getattr(cfg.system, "depth", None) or cfg.system.width)
-    return _Box(width=cfg.system.width, diameter=cfg.system.diameter, bottom=bottom, top=top,
+    return _Box(width=cfg.system.width, diameter=r.largest_diameter,
+                diameters=tuple(r.particle_diameters(cfg.system.diameter)),
+                species=tuple(r.particle_species()), bottom=bottom, top=top,
                 boundary=cfg.boundary.z, period=r.period,
                 lid=None if cfg.boundary.z == "periodic" else r.height)
 
@@ -140,7 +144,7 @@ class Scene:
         width_px: the picture's width in pixels (its height follows from the box; both are
             rounded to multiples of 16, as video encoders want). A very tall box is drawn
             narrower, so the picture is at most ``max_height_px`` high.
-        particles: number of disks (one species today).
+        particles: number of disks.
     """
 
     def __init__(self, cfg: Config, projection: Projection, color: str, scale: float, *,
@@ -198,9 +202,11 @@ class Scene:
             for z in (0.0, box.top):  # a box periodic in z: its period, dotted
                 ax.axhline(z, color="0.6", lw=0.8, ls=":", zorder=1)
         # Three copies of every disk (x - L, x, x + L), clipped by the axes: periodic images.
-        d = box.diameter
+        d = np.tile(np.asarray(box.diameters, dtype=np.float64), 3)
+        if d.size != 3 * n:  # a frame of another size than the config's (never from a run)
+            d = np.full(3 * n, box.diameter)
         self._count = 3 * n
-        self.disks = EllipseCollection(np.full(3 * n, d), np.full(3 * n, d), np.zeros(3 * n),
+        self.disks = EllipseCollection(d, d, np.zeros(3 * n),
                                        units="xy", offsets=np.zeros((3 * n, 2)),
                                        offset_transform=ax.transData, zorder=2,
                                        edgecolors="0.3", linewidths=0.4)
@@ -255,7 +261,8 @@ class Scene:
             ids = np.asarray(frame.get("id", np.arange(n)), dtype=float)
             self.disks.set_array(np.tile(ids, 3))
         else:
-            species = np.asarray(frame.get("species", np.zeros(n)), dtype=int)
+            known = box.species if len(box.species) == n else (0,) * n
+            species = np.asarray(frame.get("species", known), dtype=int)
             colours = [_SPECIES_COLOURS[s % len(_SPECIES_COLOURS)] for s in species]
             self.disks.set_facecolor(colours * 3)
         t = float(frame["time"])

@@ -99,15 +99,29 @@ def profiles(source: Result | str | Path, ax: Axes | Sequence[Axes] | None = Non
     """
     cfg, _, prof, _, name = _run_tables(source)
     for q in quantities:
-        if q not in prof.columns or q == "z":
-            allowed = ", ".join(c for c in prof.columns if c != "z")
+        if q not in prof.columns or q in ("z", "species"):
+            allowed = ", ".join(c for c in prof.columns if c not in ("z", "species"))
             raise PlotError(f"profile quantity {q!r}: allowed: {allowed}")
     fig, axes = _axes(ax, len(quantities), width=3.4 * len(quantities) + 0.6, height=4.2,
                       sharey=True)
     r = cfg.resolved
+    # Every particle, and for a mixture each species too (a file from before species existed
+    # has no species column: it is all particles).
+    groups = (list(prof.groupby("species", sort=False)) if "species" in prof.columns
+              else [("all", prof)])
+    # A mixture's densities are drawn per particle of each group (density / N_s), so that one
+    # intruder's profile shows beside a bed's hundreds.
+    counts = {"all": r.particles, **{sp["name"]: sp["particles"] for sp in r.species}}
+    mixture = len(groups) > 1
     for a, q in zip(axes, quantities):
-        a.plot(prof[q], prof["z"], color="C0", lw=1.6)
-        a.set_xlabel(label(q))
+        per_particle = mixture and q == "density"
+        for k, (species, rows) in enumerate(groups):
+            x = rows[q] / counts.get(str(species), 1) if per_particle else rows[q]
+            a.plot(x, rows["z"], color=f"C{k}", lw=1.6 if k == 0 else 1.2,
+                   label=("all particles" if mixture else None) if species == "all"
+                   else str(species))
+        unit = "1/m³" if r.dimensions == 3 else "1/m²"
+        a.set_xlabel(f"density / N of each species [{unit}]" if per_particle else label(q))
         a.set_xlim(left=0)
         if r.has_piston:
             a.axhspan(-r.amplitude, 0.0, color="0.85", zorder=0,

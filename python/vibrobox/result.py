@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,8 +35,9 @@ class Result:
             ``piston_z``, ``kinetic_energy``, ``rotational_energy``, ``potential_energy``,
             ``pair_collisions``, ``lid_momentum``, ``piston_momentum``, ``measuring`` (True
             for the samples of the measurement window).
-        profiles: time-averaged height profiles: ``z`` (bin centres [m]), ``density`` (number
-            per unit area [1/m^2]), ``kinetic_energy`` (per particle [J]).
+        profiles: time-averaged height profiles: ``species`` (``"all"``; a mixture adds the
+            rows of each species, by name), ``z`` (bin centres [m]), ``density`` (number per
+            unit area [1/m^2]; per volume [1/m^3] in 3D), ``kinetic_energy`` (per particle [J]).
         profiles_phase: phase-resolved profiles in long form: ``phase``, ``z``, ``density``,
             ``kinetic_energy`` (empty when the run has no phase bins).
         snapshots: the snapshots taken at ``config.resolved.snapshot_times``, each a dict with
@@ -126,15 +127,32 @@ def timeseries_frame(raw: Mapping[str, Any]) -> pd.DataFrame:
     return frame
 
 
-def profile_frames(raw: Mapping[str, Any]) -> tuple[pd.DataFrame, pd.DataFrame]:
+#: The ``species`` of the profiles' rows over all particles.
+ALL_SPECIES = "all"
+
+
+def profile_frames(raw: Mapping[str, Any], species: Sequence[str] = ()
+                   ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The engine's profiles as tables. ``species``: a mixture's species names, whose rows
+    follow those of all particles (``species`` = ``"all"``)."""
     z = np.asarray(raw["z"], dtype=np.float64)
+    bins = z.size
+    names = [ALL_SPECIES]
+    densities = [np.asarray(raw["density"], dtype=np.float64)]
+    energies = [np.asarray(raw["kinetic_energy"], dtype=np.float64)]
+    per_species = np.asarray(raw.get("species_density", []), dtype=np.float64)
+    if len(species) > 1 and per_species.size == len(species) * bins:
+        names += list(species)
+        densities += list(per_species.reshape(len(species), bins))
+        energies += list(np.asarray(raw["species_kinetic_energy"],
+                                    dtype=np.float64).reshape(len(species), bins))
     profiles = pd.DataFrame({
-        "z": z,
-        "density": np.asarray(raw["density"], dtype=np.float64),
-        "kinetic_energy": np.asarray(raw["kinetic_energy"], dtype=np.float64),
+        "species": np.repeat(names, bins),
+        "z": np.tile(z, len(names)),
+        "density": np.concatenate(densities),
+        "kinetic_energy": np.concatenate(energies),
     })
     phase = np.asarray(raw.get("phase", []), dtype=np.float64).reshape(-1)
-    bins = z.size
     density = np.asarray(raw.get("phase_density", []), dtype=np.float64)
     energy = np.asarray(raw.get("phase_kinetic_energy", []), dtype=np.float64)
     if phase.size == 0 or density.size == 0:

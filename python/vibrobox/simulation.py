@@ -470,7 +470,8 @@ class Simulation:
         with _engine_errors(self._core):
             summary = {k: py_scalar(v) for k, v in self._engine.summary().items()}
             timeseries = timeseries_frame(self._engine.timeseries())
-            profiles, profiles_phase = profile_frames(self._engine.profiles())
+            names = [sp["name"] for sp in self.config.resolved.species]
+            profiles, profiles_phase = profile_frames(self._engine.profiles(), names)
             snapshots = [snapshot_dict(s) for s in self._engine.snapshots()]
             velocities = self._engine.velocities()
             fields, fields_phase = self._engine.fields(), self._engine.fields_phase()

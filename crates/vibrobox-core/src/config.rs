@@ -298,6 +298,7 @@ pub const LIMITS: &[Limit] = &[
     limit("field_sums", 0.0, true, MAX_FIELD_SUMS as f64, true, ""),
     limit("area_fraction", 0.0, false, MAX_AREA_FRACTION, false, ""),
     limit("volume_fraction", 0.0, false, MAX_VOLUME_FRACTION, false, ""),
+    limit("size_ratio", 1.0, true, MAX_SIZE_RATIO, true, ""),
 ];
 
 fn two() -> u8 {

@@ -293,6 +293,9 @@ impl Engine {
         d.set_item("phase", PyArray1::from_slice(py, &p.phase))?;
         d.set_item("phase_density", as_2d(&p.phase_density)?)?;
         d.set_item("phase_kinetic_energy", as_2d(&p.phase_kinetic_energy)?)?;
+        // Mixtures: [species][bin], flat (empty for one species).
+        d.set_item("species_density", PyArray1::from_slice(py, &p.species_density))?;
+        d.set_item("species_kinetic_energy", PyArray1::from_slice(py, &p.species_kinetic_energy))?;
         Ok(d)
     }
 

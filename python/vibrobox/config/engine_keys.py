@@ -62,6 +62,9 @@ ENGINE_KEYS: dict[str, str] = {
     "velocity_bins": "output.velocity_bins",
     "fields": "output.fields",
     "field_sums": "output.fields",
+    # Mixtures: the engine's species.K.field is the user's key as it is.
+    "species": "species",
+    "size_ratio": "species",
     # A restitution law on its own (vibrobox._core.restitution).
     "law": "collisions",
 }

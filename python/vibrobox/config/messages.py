@@ -67,8 +67,14 @@ def config_keys(model: Any) -> dict[str, Any]:
     return {(f.alias or name): f for name, f in model.model_fields.items()}
 
 
+def table_of(loc: tuple[str, ...], tables: Tables) -> Any:
+    """The model of the table a key's location is in (list indices dropped: ``species.0`` is
+    a ``[[species]]`` table), or None."""
+    return tables.get(tuple(part for part in loc if not part.isdigit()))
+
+
 def field_allowed(loc: tuple[str, ...], tables: Tables) -> str:
-    model = tables.get(loc[:-1])
+    model = table_of(loc[:-1], tables)
     if model is None or loc[-1] not in config_keys(model):
         return ""
     extra = config_keys(model)[loc[-1]].json_schema_extra
@@ -76,7 +82,7 @@ def field_allowed(loc: tuple[str, ...], tables: Tables) -> str:
 
 
 def field_is_int(loc: tuple[str, ...], tables: Tables) -> bool:
-    model = tables.get(loc[:-1])
+    model = table_of(loc[:-1], tables)
     if model is None or loc[-1] not in config_keys(model):
         return False
     annotation = config_keys(model)[loc[-1]].annotation
@@ -105,7 +111,7 @@ def config_error(exc: ValidationError, tables: Tables) -> ConfigError:
             problems.extend(ctx["error"].problems)
             continue
         if kind == "extra_forbidden":
-            model = tables.get(loc[:-1])
+            model = table_of(loc[:-1], tables)
             allowed = ", ".join(config_keys(model)) if model is not None else ""
             message = f"unknown key '{key}' (allowed: {allowed})"
         elif kind in ("model_type", "model_attributes_type", "dict_type"):

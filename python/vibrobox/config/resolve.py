@@ -71,6 +71,10 @@ class Resolved:
         dimensions: 2 or 3.
         depth: the box depth L_y in 3D [m], None in 2D.
         waveform: the piston's waveform, ``two-parabola`` or ``sine``.
+        species: a mixture's species, each ``{name, particles, diameter, mass}`` in the order
+            listed (names filled in); empty for one species.
+        smallest_diameter, largest_diameter: of all particles [m] (the one diameter unless a
+            mixture).
         piston_speed: the piston's peak speed V (4 A f two-parabola, pi A f sine; 0 without a
             piston) [m/s].
         piston_acceleration: its peak acceleration (16 A f^2 two-parabola, (A/2)(2 pi f)^2
@@ -105,6 +109,22 @@ class Resolved:
     initial_from_sha256: str | None = None
     piston_speed: float = 0.0
     piston_acceleration: float = 0.0
+    species: tuple[dict[str, Any], ...] = ()
+    smallest_diameter: float = 0.0
+    largest_diameter: float = 0.0
+
+    def particle_diameters(self, diameter: float) -> list[float]:
+        """Every particle's diameter, in the engine's numbering (species by species);
+        ``diameter`` is system.diameter, the one diameter unless a mixture."""
+        if not self.species:
+            return [diameter] * self.particles
+        return [sp["diameter"] for sp in self.species for _ in range(sp["particles"])]
+
+    def particle_species(self) -> list[int]:
+        """Every particle's species index (0 for one species), in the engine's numbering."""
+        if not self.species:
+            return [0] * self.particles
+        return [k for k, sp in enumerate(self.species) for _ in range(sp["particles"])]
 
     @property
     def volume_fraction(self) -> float | None:
@@ -123,6 +143,12 @@ class _Disks:
     layers: float
     key: str  # the key that set N, for messages
     value: Any
+    rest_height: float = 0.0
+    species: tuple[dict[str, Any], ...] = ()
+    # Σ N π d² / 4 (2D) or Σ N π d³ / 6 (3D): the particles' area or volume.
+    size: float = 0.0
+    smallest: float = 0.0
+    largest: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -143,9 +169,9 @@ class _Piston:
 def resolve(cfg: Config) -> Resolved:
     """Derive the engine's numbers from a config and check what involves several keys."""
     _check_version_and_pairs(cfg)
-    depth = _depth(cfg)
+    depth = _depth(cfg, _largest_diameter(cfg))
     disks = _disks(cfg, depth)
-    height = _height(cfg, disks.layers * cfg.system.diameter)
+    height = _height(cfg, disks.rest_height, disks.largest)
     piston = _piston(cfg)
     _check_without_piston(cfg, piston)
     area_fraction = _area_fraction(cfg, disks, height.height, piston.amplitude, depth)
@@ -165,7 +191,9 @@ def resolve(cfg: Config) -> Resolved:
     start = _initial_from(cfg)
     return Resolved(
         particles=disks.particles, layers=disks.layers,
-        rest_height=disks.layers * cfg.system.diameter, height=height.height,
+        rest_height=disks.rest_height, height=height.height,
+        species=disks.species, smallest_diameter=disks.smallest,
+        largest_diameter=disks.largest,
         has_piston=piston.has_piston, amplitude=float(piston.amplitude), period=piston.period,
         area_fraction=area_fraction, warmup_seconds=warmup_seconds,
         measure_seconds=measure_seconds, sample_interval=sample_interval, phase_bins=phase_bins,
@@ -226,9 +254,16 @@ def _check_version_and_pairs(cfg: Config) -> None:
         raise problem("run.watchdog_events", cfg.run.watchdog_events, "must be at most 2^63")
 
 
-def _depth(cfg: Config) -> float | None:
+def _largest_diameter(cfg: Config) -> float:
+    """The largest particle diameter: system.diameter, or the largest species'."""
+    if cfg.species:
+        return max(sp.diameter for sp in cfg.species)
+    return cfg.system.diameter
+
+
+def _depth(cfg: Config, largest: float) -> float | None:
     """The box depth L_y: system.depth, or the width, in 3D; None in 2D (where giving it is an
-    error)."""
+    error). It must hold 3 of the largest particles across."""
     s = cfg.system
     if s.dimensions == 2:
         if s.depth is not None:
@@ -236,10 +271,10 @@ def _depth(cfg: Config) -> float | None:
                                                    "system.dimensions = 3")
         return None
     depth = float(s.depth if s.depth is not None else s.width)
-    if depth < 3 * s.diameter:
+    if depth < 3 * largest:
         key = "system.depth" if s.depth is not None else "system.width"
         raise problem(key, depth, f"gives a box depth L_y = {fmt_num(depth)} m; must be >= 3 "
-                                  f"diameters ({fmt_num(3 * s.diameter)} m)")
+                                  f"diameters ({fmt_num(3 * largest)} m)")
     return depth
 
 
@@ -247,6 +282,8 @@ def _disks(cfg: Config, depth: float | None) -> _Disks:
     """N and n from whichever of system.particles and system.layers is given: n = N d / L in
     2D, n = N d^2 / (L_x L_y) in 3D (``depth`` = L_y)."""
     s = cfg.system
+    if cfg.species:
+        return _mixture(cfg, depth)
     # The layer's cross-section in units of d: L / d in 2D, L_x L_y / d^2 in 3D.
     across = s.width / s.diameter
     if depth is not None:
@@ -273,29 +310,85 @@ def _disks(cfg: Config, depth: float | None) -> _Disks:
     if s.width < 3 * s.diameter:
         raise problem("system.width", s.width,
                       f"must be >= 3 diameters ({fmt_num(3 * s.diameter)} m)")
-    return disks
+    if depth is None:
+        size = disks.particles * math.pi * 0.25 * s.diameter * s.diameter
+    else:
+        size = disks.particles * (math.pi / 6) * s.diameter ** 3
+    return _Disks(particles=disks.particles, layers=disks.layers, key=disks.key,
+                  value=disks.value, rest_height=disks.layers * s.diameter, size=size,
+                  smallest=s.diameter, largest=s.diameter)
 
 
-def _height(cfg: Config, rest_height: float) -> _Height:
+#: The keys of [system] a mixture's species replace.
+_SPECIES_KEYS = ("particles", "layers", "diameter", "mass")
+
+
+def _mixture(cfg: Config, depth: float | None) -> _Disks:
+    """N, n and h0 of a mixture ([[species]]): N = Σ N_s; h0 = Σ N_s d_s² / L (2D) or
+    Σ N_s d_s³ / (L_x L_y) (3D), the height the species would fill as layers of their own;
+    n = Σ N_s d_s / L (2D) or Σ N_s d_s² / (L_x L_y) (3D), their layers. Each species needs a
+    name of its own (the default: species1, species2, ...)."""
+    s = cfg.system
+    assert cfg.species
+    for key in _SPECIES_KEYS:
+        if key in s.model_fields_set:
+            raise problem(f"system.{key}", getattr(s, key),
+                          "not with [[species]]: each species gives its own particles, "
+                          "diameter and mass")
+    cross = s.width if depth is None else s.width * depth
+    dim = 2 if depth is None else 3
+    species: list[dict[str, Any]] = []
+    for k, sp in enumerate(cfg.species):
+        name = sp.name if sp.name is not None else f"species{k + 1}"
+        if not name or any(c in name for c in " .[]"):
+            raise problem(f"species.{k}.name", name,
+                          "must be a non-empty name without spaces, dots or brackets")
+        if any(other["name"] == name for other in species):
+            raise problem(f"species.{k}.name", name, "each species needs a name of its own")
+        species.append({"name": name, "particles": sp.particles, "diameter": sp.diameter,
+                        "mass": sp.mass})
+    particles = sum(sp["particles"] for sp in species)
+    if particles > MAX_PARTICLES:
+        raise problem("species", particles,
+                      f"{particles} particles in all; at most {MAX_PARTICLES:.0e} are allowed")
+    smallest = min(sp["diameter"] for sp in species)
+    largest = max(sp["diameter"] for sp in species)
+    if s.width < 3 * largest:
+        raise problem("system.width", s.width,
+                      f"must be >= 3 of the largest diameters ({fmt_num(3 * largest)} m)")
+    ratio = ENGINE_LIMITS["size_ratio"]["max"]
+    if largest > ratio * smallest:
+        raise problem("species", f"diameters {fmt_num(smallest)} to {fmt_num(largest)} m",
+                      f"the largest diameter may be at most {fmt_num(ratio)} times the smallest")
+    layers = sum(sp["particles"] * sp["diameter"] ** (dim - 1) for sp in species) / cross
+    rest = sum(sp["particles"] * sp["diameter"] ** dim for sp in species) / cross
+    shape = math.pi * 0.25 if dim == 2 else math.pi / 6
+    size = shape * sum(sp["particles"] * sp["diameter"] ** dim for sp in species)
+    return _Disks(particles=particles, layers=layers, key="species", value=f"{len(species)} "
+                  "species", rest_height=rest, species=tuple(species), size=size,
+                  smallest=smallest, largest=largest)
+
+
+def _height(cfg: Config, rest_height: float, diameter: float) -> _Height:
     """The lid (or box) height from boundary.height or h0 + boundary.lid_gap."""
-    s, b = cfg.system, cfg.boundary
+    b = cfg.boundary
     if b.height is not None:
         h = _Height(height=b.height, key="boundary.height", value=b.height)
     else:
         gap = b.lid_gap if b.lid_gap is not None else DEFAULT_LID_GAP
         h = _Height(height=rest_height + gap, key="boundary.lid_gap", value=gap)
-    if b.z == "periodic" and not h.height >= 3 * s.diameter:
+    if b.z == "periodic" and not h.height >= 3 * diameter:
         raise problem(h.key, h.value, f"gives a box height h = {fmt_num(h.height)} m; must be at "
-                                      f"least 3 diameters ({fmt_num(3 * s.diameter)} m) when "
+                                      f"least 3 diameters ({fmt_num(3 * diameter)} m) when "
                                       f"periodic in z")
-    if not h.height >= s.diameter:
+    if not h.height >= diameter:
         where = ("puts the lid at h = h0 + lid_gap" if h.key == "boundary.lid_gap"
                  else "puts the lid at h")
         where += f" = {fmt_num(h.height)} m"
         above = ("above the piston's highest position" if b.z == "piston-lid"
                  else "above the bottom of the box")
         raise problem(h.key, h.value, f"{where} {above}; must be at least one diameter "
-                                      f"({fmt_num(s.diameter)} m)")
+                                      f"({fmt_num(diameter)} m)")
     return h
 
 
@@ -366,7 +459,7 @@ def _area_fraction(cfg: Config, disks: _Disks, height: float, amplitude: float,
     s = cfg.system
     if depth is not None:
         volume = s.width * depth * (height + amplitude)
-        fraction = disks.particles * (math.pi / 6) * s.diameter ** 3 / volume
+        fraction = disks.size / volume
         if not fraction < MAX_VOLUME_FRACTION:
             raise problem(disks.key, disks.value,
                           f"{disks.particles} spheres would fill a volume fraction "
@@ -376,7 +469,7 @@ def _area_fraction(cfg: Config, disks: _Disks, height: float, amplitude: float,
         return fraction
     region = s.width * (height + amplitude)
     # The engine's expression, operation for operation, so the two agree at the bound itself.
-    area_fraction = disks.particles * math.pi * 0.25 * s.diameter * s.diameter / region
+    area_fraction = disks.size / region
     if not area_fraction < MAX_AREA_FRACTION:
         raise problem(disks.key, disks.value,
                       f"{disks.particles} disks would cover an area fraction "

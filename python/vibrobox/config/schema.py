@@ -45,6 +45,7 @@ __all__ = [
     "OutputConfig",
     "PistonConfig",
     "RunConfig",
+    "SpeciesConfig",
     "SystemConfig",
     "TABLES",
 ]
@@ -80,6 +81,20 @@ class SystemConfig(_Table):
     depth: float | None = _num(None, "box depth L_y, periodic in y, 3D only (default: width) [m]",
                                gt=0, **(engine_bound("depth", lower=False)
                                         if "depth" in ENGINE_LIMITS else {}))
+
+
+class SpeciesConfig(_Table):
+    """``[[species]]``: one species of a mixture (a list of tables, one per species). With
+    species, ``system.particles``, ``layers``, ``diameter`` and ``mass`` are not given: each
+    species gives its own. The species are numbered and placed (from the bottom up) in the
+    order listed."""
+
+    name: str | None = Field(None, description="what the summary and profiles call it "
+                                                "(default species1, species2, ...)")
+    particles: int = _num(..., "number of particles of this species",
+                          **engine_bound("particles", integer=True))
+    diameter: float = _num(..., "diameter [m]", **engine_bound("diameter"))
+    mass: float = _num(..., "mass [kg]", **engine_bound("mass"))
 
 
 class BoundaryConfig(_Table):
@@ -217,6 +232,8 @@ class Config(_Table):
     vibrobox_version: str | None = Field(
         None, description="informational: the vibrobox that wrote a resolved config")
     system: SystemConfig = Field(default_factory=SystemConfig)
+    species: list[SpeciesConfig] | None = Field(
+        None, description="a mixture: one table per species (particles, diameter, mass, name)")
     boundary: BoundaryConfig = Field(default_factory=BoundaryConfig)
     piston: PistonConfig = Field(default_factory=PistonConfig)
     collisions: CollisionsConfig = Field(default_factory=CollisionsConfig)
@@ -312,11 +329,15 @@ class Config(_Table):
         ``vibrobox_version``. Feeding it back to :meth:`from_dict` gives the same config."""
         r = self._resolved
         s, b, p, c, run = self.system, self.boundary, self.piston, self.collisions, self.run
-        system: dict[str, Any] = (
-            {"particles": s.particles} if s.particles is not None
-            else {"layers": float(s.layers if s.layers is not None else DEFAULT_LAYERS)}
-        )
-        system.update(diameter=s.diameter, mass=s.mass, width=s.width, gravity=s.gravity)
+        system: dict[str, Any]
+        if r.species:
+            # A mixture: the particles are the species'.
+            system = {"width": s.width, "gravity": s.gravity}
+        else:
+            system = ({"particles": s.particles} if s.particles is not None
+                      else {"layers": float(s.layers if s.layers is not None
+                                            else DEFAULT_LAYERS)})
+            system.update(diameter=s.diameter, mass=s.mass, width=s.width, gravity=s.gravity)
         if s.dimensions == 3:
             # Written in 3D only, so a 2D resolved config (and a sweep point's id) stays what it
             # was before 3D existed.
@@ -356,6 +377,7 @@ class Config(_Table):
             "version": self.version,
             "seed": self.seed,
             "system": system,
+            **({"species": [dict(sp) for sp in r.species]} if r.species else {}),
             "boundary": boundary,
             "piston": {"amplitude": r.amplitude, "frequency": p.frequency,
                        "waveform": p.waveform},
@@ -422,11 +444,13 @@ class Config(_Table):
                          velocity_bins=o.velocity_bins)
         if o.fields is not None:
             extra["fields"] = list(o.fields)
+        # A mixture sends its species instead of one diameter and mass.
+        particles: dict[str, Any] = (
+            {"particles": r.particles, "species": [dict(sp) for sp in r.species]} if r.species
+            else {"particles": r.particles, "diameter": s.diameter, "mass": s.mass})
         return {
             "seed": self.seed,
-            "particles": r.particles,
-            "diameter": s.diameter,
-            "mass": s.mass,
+            **particles,
             "width": s.width,
             "gravity": s.gravity,
             "boundary": self.boundary.z,
@@ -461,6 +485,7 @@ class Config(_Table):
 _MODELS: dict[tuple[str, ...], type[BaseModel]] = {
     (): Config,
     ("system",): SystemConfig,
+    ("species",): SpeciesConfig,
     ("boundary",): BoundaryConfig,
     ("piston",): PistonConfig,
     ("collisions",): CollisionsConfig,

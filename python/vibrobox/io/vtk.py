@@ -155,15 +155,17 @@ def _time_field(time: float | None, fmt: Format) -> str:
     return "<FieldData>\n" + _array("TimeValue", value, fmt, tuples=True) + "</FieldData>\n"
 
 
-def particles_vtp(snapshot: Mapping[str, Any], radius: float, fmt: Format = "binary") -> str:
+def particles_vtp(snapshot: Mapping[str, Any], radius: float | np.ndarray,
+                  fmt: Format = "binary", species: np.ndarray | None = None) -> str:
     """The disks of one snapshot as VTK PolyData text.
 
     Args:
         snapshot: ``x``, ``z``, ``vx``, ``vz``, ``omega`` arrays of equal length [SI]; in 3D
             also ``y`` and ``vy``, and ``omega`` of shape (N, 3); ``time`` [s], if present, is
             written as the field ``TimeValue``.
-        radius: disk radius d/2 [m].
+        radius: disk radius d/2 [m], one for all or one per particle (a mixture).
         fmt: ``"binary"`` or ``"ascii"``.
+        species: a mixture's species index of each particle, written as ``species``.
     """
     three_d = snapshot.get("y") is not None
     names = ("x", "y", "z", "vx", "vy", "vz") if three_d else ("x", "z", "vx", "vz")
@@ -182,7 +184,9 @@ def particles_vtp(snapshot: Mapping[str, Any], radius: float, fmt: Format = "bin
     point_data = (
         '<PointData Scalars="radius" Vectors="v">\n'
         + _array("id", np.arange(n, dtype=np.int32), fmt, per_line=16)
-        + _array("radius", np.full(n, float(radius)), fmt)
+        + _array("radius", np.broadcast_to(np.asarray(radius, dtype=np.float64), (n,)), fmt)
+        + (_array("species", np.asarray(species, dtype=np.int32), fmt, per_line=16)
+           if species is not None else "")
         + _array("v", velocity, fmt, 3, per_line=3)
         + (_array("omega", omega, fmt, 3, per_line=3) if three_d else _array("omega", omega, fmt))
         + "</PointData>\n"
@@ -241,20 +245,23 @@ def pvd(entries: Sequence[PvdEntry]) -> str:
     return "\n".join(lines)
 
 
-def write_snapshots(out_dir: Path, snapshots: Sequence[Mapping[str, Any]], *, diameter: float,
+def write_snapshots(out_dir: Path, snapshots: Sequence[Mapping[str, Any]], *,
+                    diameter: float | Sequence[float],
                     width: float, lid_height: float | None,
-                    fmt: Format = "binary", depth: float | None = None) -> list[Path]:
+                    fmt: Format = "binary", depth: float | None = None,
+                    species: Sequence[int] | None = None) -> list[Path]:
     """Write the ``snapshots/`` frames, ``snapshots.pvd`` and ``walls.pvd`` into ``out_dir``.
 
     Args:
         snapshots: dicts with ``x``, ``z``, ``vx``, ``vz``, ``omega``, ``time``, ``piston_z``
             (in 3D also ``y``, ``vy``, and ``omega`` of shape (N, 3)).
-        diameter: disk diameter [m].
+        diameter: disk diameter [m], or each particle's (a mixture).
         width: box width [m].
         depth: box depth L_y [m] in 3D (the walls are then rectangles), None in 2D.
         lid_height: height of the lid (or top wall) [m]; None for a box periodic in z, which
             has neither piston nor lid (and so no ``walls.pvd``).
         fmt: ``"binary"`` (the default) or ``"ascii"``.
+        species: a mixture's species index of each particle (a ``species`` point array).
 
     Returns:
         The paths written (nothing when there are no snapshots).
@@ -277,8 +284,10 @@ def write_snapshots(out_dir: Path, snapshots: Sequence[Mapping[str, Any]], *, di
 
     for k, snap in enumerate(snapshots):
         t = float(snap["time"])
-        frames.append(PvdEntry(t, put(f"frame_{k:04d}.vtp", particles_vtp(snap, diameter / 2,
-                                                                          fmt))))
+        radius = 0.5 * np.asarray(diameter, dtype=np.float64)
+        kinds = None if species is None else np.asarray(species, dtype=np.int32)
+        frames.append(PvdEntry(t, put(f"frame_{k:04d}.vtp",
+                                      particles_vtp(snap, radius, fmt, kinds))))
         if lid_height is not None:
             text = walls_vtp(float(snap["piston_z"]), lid_height, width, fmt, time=t,
                              depth=depth)

@@ -229,9 +229,13 @@ def write_files(result: Result, out: Path) -> None:
 
         write_state(out / STATE_FILE, result.final_state)
     lid = None if cfg.boundary.z == "periodic" else cfg.resolved.height
-    write_snapshots(out, result.snapshots, diameter=cfg.system.diameter,
+    r = cfg.resolved
+    mixture = bool(r.species)
+    write_snapshots(out, result.snapshots,
+                    diameter=r.particle_diameters(cfg.system.diameter) if mixture
+                    else cfg.system.diameter,
                     width=cfg.system.width, lid_height=lid, fmt=cfg.output.snapshot_format,
-                    depth=cfg.resolved.depth)
+                    depth=r.depth, species=r.particle_species() if mixture else None)
 
 
 def write_result(result: Result, out_dir: str | Path, *, force: bool = False,

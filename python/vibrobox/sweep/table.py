@@ -72,7 +72,9 @@ def parameters(cfg: Config) -> dict[str, Any]:
     row: dict[str, Any] = {
         "seed": cfg.seed,
         "system.layers": r.layers, "system.particles": r.particles,
-        "system.diameter": s.diameter, "system.mass": s.mass, "system.width": s.width,
+        # A mixture has no one diameter or mass (its species' are in its config).
+        "system.diameter": math.nan if r.species else s.diameter,
+        "system.mass": math.nan if r.species else s.mass, "system.width": s.width,
         "system.gravity": s.gravity,
         "boundary.z": cfg.boundary.z,
         # The gap as the config gives it (h - h0 would carry rounding noise), else h - h0.
