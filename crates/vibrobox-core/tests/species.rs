@@ -337,3 +337,74 @@ fn a_large_light_intruder_rises_to_the_top_of_a_vibrated_bed() {
         s["mean_height.bed"]
     );
 }
+
+#[test]
+fn a_mixture_continued_from_a_checkpoint_is_the_run_that_never_stopped() {
+    // Reference: the uninterrupted run. Tolerance: none; the summary (each species' mean height
+    // included) and the final states bit for bit.
+    let mut cfg = intruder_bed(3.0, 10.0, 100.0);
+    cfg.warmup_seconds = 0.5;
+    cfg.measure_seconds = 2.0;
+    let mut whole = Engine::new(cfg.clone()).unwrap();
+    whole.run().unwrap();
+    let mut first = Engine::new(cfg).unwrap();
+    first.advance(1.3, u64::MAX).unwrap();
+    let bytes = first.save_checkpoint().unwrap();
+    let mut rest = Engine::load_checkpoint(&bytes).unwrap();
+    rest.run().unwrap();
+    let bits = |e: &Engine| e.summary().into_iter().map(|(k, v)| (k, v.to_bits())).collect::<Vec<_>>();
+    assert_eq!(bits(&whole), bits(&rest));
+    assert!(whole.summary().contains_key("mean_height.intruder"));
+    assert_eq!(whole.disks(), rest.disks());
+    assert_eq!(whole.profiles().species_density, rest.profiles().species_density);
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 24, ..proptest::prelude::ProptestConfig::default() })]
+
+    /// Random mixtures of two species (size ratio 1 to 8, mass ratio 0.1 to 100, smooth or
+    /// rough, in the bed, between walls or in a periodic box): 2 × 10⁴ events, every invariant
+    /// (no overlap, containment, calendar, cells) checked every 2000 events, and the same
+    /// physical events as the all-pairs twin.
+    #[test]
+    fn random_mixtures_keep_every_invariant(
+        seed in 0u64..1000,
+        ratio in 1.0f64..8.0,
+        mass_ratio in 0.1f64..100.0,
+        large in 1usize..4,
+        small in 20usize..120,
+        kind in 0usize..3,
+        rough in proptest::bool::ANY,
+    ) {
+        let base = match kind {
+            0 => EngineConfig::paper_bed(2.0),
+            1 => EngineConfig { boundary: BoundaryZ::Walls, amplitude: 0.0, initial_speed: 1.0, ..EngineConfig::paper_bed(2.0) },
+            _ => EngineConfig::elastic_periodic(100, 0.2),
+        };
+        let d = 0.002;
+        let mut cfg = mixture(
+            EngineConfig { seed, width: 0.06_f64.max(3.5 * ratio * d), height: base.height.max(4.0 * ratio * d), ..base },
+            vec![species("large", large, ratio * d, mass_ratio * 3e-5), species("small", small, d, 3e-5)],
+        );
+        if rough {
+            cfg.pair_tangential_restitution = 0.3;
+            cfg.pair_law = Restitution::Constant { restitution: 0.9 };
+        }
+        let mut e = Engine::new(cfg.clone()).unwrap();
+        let mut all = Engine::new(EngineConfig { neighbours: Neighbours::AllPairs, ..cfg }).unwrap();
+        e.enable_trace();
+        all.enable_trace();
+        for k in 0..20_000u64 {
+            e.step().unwrap();
+            if k % 2000 == 0 {
+                e.check().unwrap();
+            }
+        }
+        e.check().unwrap();
+        let n = e.trace().len();
+        while all.trace().len() < n {
+            all.step().unwrap();
+        }
+        proptest::prop_assert_eq!(physical(e.trace()), physical(&all.trace()[..n]));
+    }
+}
