@@ -98,11 +98,17 @@ def test_an_unknown_species_key_lists_the_allowed_ones() -> None:
 
 
 @requires_core
-def test_fields_are_refused_for_a_mixture_by_key() -> None:
-    cfg = Config.from_dict({**MIXTURE, "output": {"fields": [4, 4]}})
-    with pytest.raises(vb.ConfigError) as info:
-        vb.Simulation(cfg)
-    assert "output.fields" in str(info.value)
+def test_a_mixture_has_coarse_grained_fields() -> None:
+    # The fields of a mixture weigh each particle by its mass (docs/config.md); their densities
+    # add up to the particles inside the range (1e-9).
+    cfg = Config.from_dict({**MIXTURE, "output": {"fields": [4, 6]}})
+    result = vb.Simulation(cfg).run()
+    fields = result.fields
+    assert fields is not None
+    r = cfg.resolved
+    volume = cfg.system.width / 4 * (r.height + r.amplitude) / 6
+    assert (fields["density"] * volume).sum() == pytest.approx(61, rel=1e-9)
+    assert np.isfinite(fields["temperature"][fields["density"] > 0]).all()
 
 
 @requires_core

@@ -755,13 +755,6 @@ impl EngineConfig {
         }
         if !self.fields.is_empty() {
             let text = format!("{:?}", self.fields);
-            if self.is_mixture() {
-                return Err(Error::config(
-                    "fields",
-                    &text,
-                    "are not available for mixtures yet (their temperature needs each particle's mass)",
-                ));
-            }
             if self.fields.len() != 2 {
                 return Err(Error::config("fields", &text, "must be two numbers of cells, [nx, nz] (in 3D averaged over y)"));
             }

@@ -39,7 +39,11 @@ pub struct Fields {
     cell_z: f64,
     period_z: Option<f64>,
     mass: f64,
-    /// Per block: the samples, then per cell n, Σv_k, Σv_k².
+    /// A mixture's fields weigh each particle by its mass (in units of `mass`): per cell also
+    /// Σw, and Σw v_k, Σw v_k² in place of Σv_k, Σv_k².
+    #[serde(default)]
+    weighted: bool,
+    /// Per block: the samples, then per cell n, Σv_k, Σv_k² (and Σw, weighted).
     sums: BlockTable,
     phase_bins: usize,
     phase_samples: Vec<f64>,
@@ -101,6 +105,7 @@ impl Fields {
             cell_z: (z_hi - z_lo) / nz as f64,
             period_z,
             mass,
+            weighted: false,
             sums: BlockTable::new(blocks, 1 + cells * per_cell),
             phase_bins,
             phase_samples: vec![0.0; phase_bins],
@@ -108,8 +113,19 @@ impl Fields {
         }
     }
 
+    /// The same fields for a mixture: each particle weighs w = m_i / `mass`, the mean
+    /// velocity of a cell is the barycentric one, u_k = Σ w v_k / Σ w, and its temperature
+    /// temperature_kk = (1/n) Σ m_i (v_ik − u_k)², the kinetic energy about it per particle.
+    pub fn weighted(mut self) -> Self {
+        self.weighted = true;
+        let (blocks, cells) = (self.sums.blocks(), self.nx * self.nz);
+        self.sums = BlockTable::new(blocks, 1 + cells * self.per_cell());
+        self.phase_sums = vec![0.0; self.phase_bins * cells * self.per_cell()];
+        self
+    }
+
     fn per_cell(&self) -> usize {
-        1 + 2 * self.dims
+        1 + 2 * self.dims + self.weighted as usize
     }
 
     /// The cell holding a particle centred at `p`, if it lies in the grid's height range.
@@ -131,20 +147,30 @@ impl Fields {
     /// Feeds one sample of the measurement: every particle's (position, velocity), the block
     /// of the window it falls in and its piston phase bin (None without phase bins).
     pub fn sample<V: Vector>(&mut self, block: usize, phase_bin: Option<usize>, states: impl Iterator<Item = (V, V)>) {
+        self.sample_weighted(block, phase_bin, states.map(|(p, v)| (p, v, 1.0)));
+    }
+
+    /// [`Self::sample`] with each particle's weight w = m_i / `mass` (1 for one species: w v
+    /// is then v, bit for bit).
+    pub fn sample_weighted<V: Vector>(&mut self, block: usize, phase_bin: Option<usize>, states: impl Iterator<Item = (V, V, f64)>) {
         debug_assert_eq!(V::DIM, self.dims);
+        let weighted = self.weighted;
         let (d, per) = (self.dims, self.per_cell());
         if let Some(p) = phase_bin {
             self.phase_samples[p] += 1.0;
         }
         self.sums.block_mut(block)[0] += 1.0;
-        for (pos, v) in states {
+        for (pos, v, w) in states {
             let Some(c) = self.cell_of(pos) else { continue };
             let add = |s: &mut [f64]| {
                 s[0] += 1.0;
                 for k in 0..d {
-                    let vk = v.axis(k);
-                    s[1 + k] += vk;
-                    s[1 + d + k] += vk * vk;
+                    let wv = w * v.axis(k);
+                    s[1 + k] += wv;
+                    s[1 + d + k] += wv * v.axis(k);
+                }
+                if weighted {
+                    s[1 + 2 * d] += w;
                 }
             };
             add(&mut self.sums.block_mut(block)[1 + c * per..1 + (c + 1) * per]);
@@ -177,7 +203,11 @@ impl Fields {
             out.push(n / (samples * volume));
             let (u, t): (Vec<f64>, Vec<f64>) = (0..d)
                 .map(|k| {
-                    let (u, t) = if n > 0.0 {
+                    let (u, t) = if n > 0.0 && self.weighted {
+                        // (1/n) Σ m (v − u)² = (m/n) (Σ w v² − u Σ w v), u = Σ w v / Σ w.
+                        let u = s[1 + k] / s[1 + 2 * d];
+                        (u, self.mass * (s[1 + d + k] / n - u * (s[1 + k] / n)))
+                    } else if n > 0.0 {
                         (s[1 + k] / n, self.mass * (s[1 + d + k] / n - (s[1 + k] / n).powi(2)))
                     } else {
                         (f64::NAN, f64::NAN)
@@ -242,7 +272,9 @@ impl Fields {
     /// config builds.
     pub fn check_shape(&self, fresh: &Fields) -> Result<(), String> {
         let what = "fields";
-        if (self.dims, self.nx, self.nz, self.phase_bins) != (fresh.dims, fresh.nx, fresh.nz, fresh.phase_bins) {
+        if (self.dims, self.nx, self.nz, self.phase_bins, self.weighted)
+            != (fresh.dims, fresh.nx, fresh.nz, fresh.phase_bins, fresh.weighted)
+        {
             return Err(format!("{what}: the grid or phase bins differ from the config's"));
         }
         for (name, a, b) in [
@@ -330,6 +362,22 @@ mod tests {
         // Both blocks are identical: the errors are 0.
         assert_eq!(col("density_err")[0], 0.0);
         assert!(f.phase_table().columns.iter().all(|(_, v)| v.is_empty()));
+    }
+
+    #[test]
+    fn a_mixture_cell_has_the_barycentric_velocity_and_the_temperature_about_it() {
+        // One cell, two disks: m0 = 1 at vx = 0 and m1 = 3 (w = 3) at vx = 4, vz = 0 both.
+        // u_x = (0 + 12) / 4 = 3; temperature_xx = (1/2) (1 × 9 + 3 × 1) = 6; by hand.
+        let mut f = Fields::new(2, 1, 1, 1.0, 0.0, 0.0, 1.0, None, 1.0, 2, 0).weighted();
+        for b in 0..2 {
+            let s = [(Vec2::new(0.2, 0.5), Vec2::new(0.0, 0.0), 1.0), (Vec2::new(0.7, 0.5), Vec2::new(4.0, 0.0), 3.0)];
+            f.sample_weighted(b, None, s.into_iter());
+        }
+        let t = f.table(2);
+        let col = |n: &str| t.column(n).unwrap()[0];
+        assert_eq!((col("vx"), col("vz")), (3.0, 0.0));
+        assert_eq!((col("temperature_xx"), col("temperature_zz"), col("temperature")), (6.0, 0.0, 3.0));
+        assert_eq!(col("density"), 2.0);
     }
 
     #[test]

@@ -408,3 +408,27 @@ proptest::proptest! {
         proptest::prop_assert_eq!(physical(e.trace()), physical(&all.trace()[..n]));
     }
 }
+
+#[test]
+fn the_fields_of_an_elastic_mixture_weigh_each_particle_by_its_mass() {
+    // Reference: in an elastic mixture at rest on average (zero total momentum), each cell's
+    // barycentric velocity averages to 0, so its temperature, (1/n) Σ m (v − u)² / 2 summed over
+    // the components, averaged over the cells by their particle counts is the summary's
+    // temperature (the kinetic energy per particle); tolerance 1 % (the time-averaged u² of a
+    // cell of about 20 particle-samples per sample is far smaller). Densities sum to N (1e-12).
+    let mut cfg = bidisperse_gas();
+    cfg.fields = vec![4, 4];
+    cfg.measure_seconds = 0.2;
+    let mut e = Engine::new(cfg.clone()).unwrap();
+    e.run().unwrap();
+    let t = e.field_table().unwrap();
+    let (density, temperature) = (t.column("density").unwrap(), t.column("temperature").unwrap());
+    let volume = cfg.width / 4.0 * cfg.height / 4.0;
+    let n: f64 = density.iter().map(|d| d * volume).sum();
+    assert!((n - 300.0).abs() < 1e-12 * 300.0, "{n}");
+    let mean_t: f64 = density.iter().zip(temperature).map(|(d, t)| d * volume * t).sum::<f64>() / n;
+    let summary_t = e.summary()["temperature"];
+    assert!((mean_t - summary_t).abs() < 0.01 * summary_t, "fields {mean_t:.5e} vs summary {summary_t:.5e}");
+    let vx = t.column("vx").unwrap();
+    assert!(vx.iter().all(|v| v.abs() < 0.05), "barycentric velocities {vx:?}");
+}

@@ -232,7 +232,10 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             h.sample(t, block, states.clone());
         }
         if let (Some(f), Some(b)) = (self.coarse_fields.as_mut(), block) {
-            f.sample(b, phase_bin, states);
+            // Each particle's weight is its mass over the first species' (1 for one species).
+            let m0 = self.kinds[0].mass;
+            let weights: Vec<f64> = self.kinds.iter().map(|k| k.mass / m0).collect();
+            f.sample_weighted(b, phase_bin, states.zip(&self.kind).map(|((p, v), &k)| (p, v, weights[k as usize])));
         }
         if let Some(b) = self.measure.block(t) {
             b.samples += 1.0;

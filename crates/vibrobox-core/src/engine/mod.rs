@@ -515,7 +515,12 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         });
         let coarse_fields = (cfg.fields.len() == 2).then(|| {
             let (w, depth, m) = (cfg.width, cfg.depth, kinds[0].mass);
-            Fields::new(dims, cfg.fields[0], cfg.fields[1], w, depth, z_min, z_min + span, period_z, m, cfg.blocks, phase_bins)
+            let f = Fields::new(dims, cfg.fields[0], cfg.fields[1], w, depth, z_min, z_min + span, period_z, m, cfg.blocks, phase_bins);
+            if cfg.is_mixture() {
+                f.weighted()
+            } else {
+                f
+            }
         });
         // + 0.0 turns −0.0 into +0.0: the calendar orders times by their bits.
         let mut snapshot_times: Vec<f64> = cfg.snapshot_times.iter().map(|t| t + 0.0).collect();
