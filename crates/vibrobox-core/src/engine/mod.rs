@@ -208,6 +208,8 @@ pub struct Engine<C: Calendar = TournamentTree, V: Vector = Vec2> {
     pub(crate) large: Vec<u32>,
     /// Scratch list of cells for the neighbourhood of a large particle.
     pub(crate) block_cells: Vec<u32>,
+    /// The radius of every particle when there is one species.
+    pub(crate) one_radius: Option<f64>,
     pub(crate) gravity: f64,
     pub(crate) width: f64,
     pub(crate) half_width: f64,
@@ -527,6 +529,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         snapshot_times.sort_by(f64::total_cmp);
         let (narrow_x, narrow_y, narrow_z) =
             (!closed_x && narrow(grid.nx, 0), three_d && !closed_y && narrow(grid.ny, 1), periodic && narrow(grid.nz, 2));
+        let one_radius = (kinds.len() == 1).then(|| kinds[0].radius);
         Engine {
             n,
             kinds,
@@ -534,6 +537,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             shares,
             large,
             block_cells: Vec::new(),
+            one_radius,
             gravity: cfg.gravity,
             width: cfg.width,
             // A closed axis has no periodic images: its minimum image is the separation itself.

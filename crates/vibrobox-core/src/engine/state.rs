@@ -117,7 +117,11 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     /// Radius of particle i [m].
     #[inline(always)]
     pub(super) fn radius_of(&self, i: usize) -> f64 {
-        self.kinds[self.kind[i] as usize].radius
+        // One species (the common case, and the hot path of every prediction): no lookup.
+        match self.one_radius {
+            Some(r) => r,
+            None => self.kinds[self.kind[i] as usize].radius,
+        }
     }
 
     /// Mass of particle i [kg].
