@@ -188,3 +188,19 @@ def test_an_override_names_a_species_by_its_index() -> None:
                        ("species.0.radius", "allowed: name, particles, diameter, mass")):
         with pytest.raises(vb.ConfigError, match=words):
             Config.from_dict(MIXTURE).with_overrides({key: 1.0})
+
+
+@requires_core
+def test_a_sweep_over_a_species_key_tabulates_every_species(tmp_path: Path) -> None:
+    from vibrobox.sweep import SweepSpec, run_sweep
+
+    spec = SweepSpec.from_dict({"base": MIXTURE, "grid": {"species.0.mass": [3e-5, 9e-5]}})
+    report, table = run_sweep(spec, tmp_path / "sweep", executor="inline")
+    assert report.done == 2
+    assert list(table["species.0.mass"]) == [3e-5, 9e-5]
+    assert list(table["species.1.name"]) == ["bed", "bed"]
+    assert table["system.diameter"].isna().all()
+    assert table["mean_height.intruder"].notna().all()
+    cols = list(table.columns)
+    order = [cols.index(c) for c in ("species.0.name", "species.0.mass", "species.1.name")]
+    assert order == sorted(order)

@@ -53,6 +53,9 @@ SUMMARY_COLUMNS: tuple[str, ...] = tuple(
     name for base in mean_names() for name in (base, f"{base}_err")
 ) + tuple(name for name in SUMMARY if name not in mean_names() and name != "seed")
 
+#: The columns of each species of a mixture, ``species.K.KEY``, after the parameter columns.
+SPECIES_KEYS: tuple[str, ...] = ("name", "particles", "diameter", "mass")
+
 #: Bookkeeping columns, first in the table.
 POINT_COLUMNS: tuple[str, ...] = ("point_id", "status", "error")
 #: Timing columns, last in the table: the task's CPU and wall time on its worker, and where.
@@ -125,6 +128,9 @@ def collect(points: Iterable[SweepPoint], points_dir: str | Path,
     points_dir = Path(points_dir)
     rows = []
     extra: set[str] = set()
+    # A mixture's species, flattened (species.0.name, species.0.particles, ...), after the
+    # parameters: the keys a sweep over them sets.
+    species_columns: dict[str, None] = {}
     for point in points:
         d = points_dir / point.id
         state = (states or {}).get(point.id) or point_state(points_dir, point.id)
@@ -139,6 +145,10 @@ def collect(points: Iterable[SweepPoint], points_dir: str | Path,
             error = ""
         row: dict[str, Any] = {"point_id": point.id, "status": status, "error": error}
         row.update(parameters(point.config))
+        for k, sp in enumerate(point.config.resolved.species):
+            for key in SPECIES_KEYS:
+                row[f"species.{k}.{key}"] = sp[key]
+                species_columns[f"species.{k}.{key}"] = None
         summary = None
         if status == "done":
             summary = state.summary if state.summary is not None else \
@@ -153,8 +163,8 @@ def collect(points: Iterable[SweepPoint], points_dir: str | Path,
         for key in TIMING_COLUMNS:
             row[key] = info.get(key)
         rows.append(row)
-    columns = (list(POINT_COLUMNS) + list(PARAMETER_COLUMNS) + list(SUMMARY_COLUMNS)
-               + sorted(extra) + list(TIMING_COLUMNS))
+    columns = (list(POINT_COLUMNS) + list(PARAMETER_COLUMNS) + list(species_columns)
+               + list(SUMMARY_COLUMNS) + sorted(extra) + list(TIMING_COLUMNS))
     frame = pd.DataFrame(rows, columns=columns)
     return _typed(frame)
 
@@ -172,8 +182,10 @@ def _typed(frame):
     import pandas as pd
 
     for col in frame.columns:
-        if col in _STRING_COLUMNS:
+        if col in _STRING_COLUMNS or (col.startswith("species.") and col.endswith(".name")):
             frame[col] = frame[col].astype("string")
+        elif col.startswith("species.") and col.endswith(".particles"):
+            frame[col] = pd.array(frame[col], dtype="Int64")
         elif col == "partial":
             frame[col] = frame[col].astype("boolean")
         elif col in _INT_COLUMNS:
