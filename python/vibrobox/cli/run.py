@@ -449,6 +449,12 @@ def _summary_table(summary: dict[str, Any], dimensions: int = 2) -> Table:
             unit = unit_in(key, dimensions)
             table.add_row(escape(f"{key} [{unit}]" if unit else key), f"{summary[key]:.5g}",
                           f"{err:.2g}" if isinstance(err, (int, float)) else "")
+    # A mixture's mean height of each species.
+    for key in summary:
+        if key.startswith("mean_height.") and not key.endswith("_err"):
+            err = summary.get(f"{key}_err")
+            table.add_row(escape(f"{key} [m]"), f"{summary[key]:.5g}",
+                          f"{err:.2g}" if isinstance(err, (int, float)) else "")
     for key in count_names() + value_names():
         if key in summary:
             value = summary[key]

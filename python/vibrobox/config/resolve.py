@@ -340,9 +340,10 @@ def _mixture(cfg: Config, depth: float | None) -> _Disks:
     species: list[dict[str, Any]] = []
     for k, sp in enumerate(cfg.species):
         name = sp.name if sp.name is not None else f"species{k + 1}"
-        if not name or any(c in name for c in " .[]"):
+        if not name or any(c in name for c in " .[]") or name.endswith("_err"):
             raise problem(f"species.{k}.name", name,
-                          "must be a non-empty name without spaces, dots or brackets")
+                          "must be a non-empty name without spaces, dots or brackets, not "
+                          "ending in _err (the summary's mean_height.NAME_err is its error)")
         if any(other["name"] == name for other in species):
             raise problem(f"species.{k}.name", name, "each species needs a name of its own")
         species.append({"name": name, "particles": sp.particles, "diameter": sp.diameter,
