@@ -6,7 +6,7 @@ piston (or bottom wall) and the lid (or top wall) at their heights at that frame
 the piston's phase, and the periodic images at the x edges: a disk crossing x = 0 or x = L is
 drawn on both sides, clipped to the box. Colours: ``speed`` (|v|, with a colour bar),
 ``rotation`` (ω, diverging, with a colour bar), ``id`` (each disk its own colour, to follow
-grains) or ``species`` (one colour per species; one species today).
+grains) or ``species`` (one colour per species of a mixture).
 
 The drawing is written for a *projection* of the snapshot onto the picture plane
 (:data:`PROJECTIONS`): the side view ``xz`` (horizontal x, vertical z, walls drawn) and the top
@@ -93,7 +93,9 @@ class _Box:
     """The box as drawn: width, the vertical range shown, and what closes it."""
 
     width: float
-    diameter: float
+    diameter: float  # the largest
+    diameters: tuple[float, ...]  # each particle's
+    species: tuple[int, ...]  # each particle's species index
     bottom: float  # lowest height shown (the piston's lowest position, or the floor)
     top: float  # highest height shown (the lid, the top of the box, or above an open top)
     boundary: str
@@ -108,19 +110,21 @@ def _box(cfg: Config, projection: Projection, top_shown: float | None = None) ->
         top = r.height if top_shown is None else top_shown
     else:  # the top view: across and deep; the depth of a 3D box, else the width
         bottom, top = 0.0, float(getattr(cfg.system, "depth", None) or cfg.system.width)
-    return _Box(width=cfg.system.width, diameter=cfg.system.diameter, bottom=bottom, top=top,
+    return _Box(width=cfg.system.width, diameter=r.largest_diameter,
+                diameters=tuple(r.particle_diameters(cfg.system.diameter)),
+                species=tuple(r.particle_species()), bottom=bottom, top=top,
                 boundary=cfg.boundary.z, period=r.period,
                 lid=r.height if cfg.boundary.z in ("piston-lid", "walls") else None)
 
 
 def view_top(cfg: Config, frames: Frames) -> float | None:
-    """How high the side view reaches above an open top (boundary.z = piston): a diameter
-    above the highest centre of any frame, and no lower than ``boundary.height``, so no disk
-    leaves the picture; None for a box with a lid or a top (its view ends there)."""
+    """How high the side view reaches above an open top (boundary.z = piston): a (largest)
+    diameter above the highest centre of any frame, and no lower than ``boundary.height``, so no
+    disk leaves the picture; None for a box with a lid or a top (its view ends there)."""
     if cfg.boundary.z != "piston":
         return None
     highest = max((float(np.nanmax(f["z"])) for f in frames if len(f["z"])), default=-math.inf)
-    return max(cfg.resolved.height, highest + cfg.system.diameter)
+    return max(cfg.resolved.height, highest + cfg.resolved.largest_diameter)
 
 
 def _color_scale(frames: Frames, color: str) -> float:
@@ -155,7 +159,7 @@ class Scene:
         width_px: the picture's width in pixels (its height follows from the box; both are
             rounded to multiples of 16, as video encoders want). A very tall box is drawn
             narrower, so the picture is at most ``max_height_px`` high.
-        particles: number of disks (one species today).
+        particles: number of disks.
         top: the highest height shown in the side view [m] (:func:`view_top`, for an open
             top); None: the lid, or the top of the box.
     """
@@ -222,9 +226,11 @@ class Scene:
             for z in (0.0, box.top):  # a box periodic in z: its period, dotted
                 ax.axhline(z, color="0.6", lw=0.8, ls=":", zorder=1)
         # Three copies of every disk (x - L, x, x + L), clipped by the axes: periodic images.
-        d = box.diameter
+        d = np.tile(np.asarray(box.diameters, dtype=np.float64), 3)
+        if d.size != 3 * n:  # a frame of another size than the config's (never from a run)
+            d = np.full(3 * n, box.diameter)
         self._count = 3 * n
-        self.disks = EllipseCollection(np.full(3 * n, d), np.full(3 * n, d), np.zeros(3 * n),
+        self.disks = EllipseCollection(d, d, np.zeros(3 * n),
                                        units="xy", offsets=np.zeros((3 * n, 2)),
                                        offset_transform=ax.transData, zorder=2,
                                        edgecolors="0.3", linewidths=0.4)
@@ -279,7 +285,8 @@ class Scene:
             ids = np.asarray(frame.get("id", np.arange(n)), dtype=float)
             self.disks.set_array(np.tile(ids, 3))
         else:
-            species = np.asarray(frame.get("species", np.zeros(n)), dtype=int)
+            known = box.species if len(box.species) == n else (0,) * n
+            species = np.asarray(frame.get("species", known), dtype=int)
             colours = [_SPECIES_COLOURS[s % len(_SPECIES_COLOURS)] for s in species]
             self.disks.set_facecolor(colours * 3)
         t = float(frame["time"])

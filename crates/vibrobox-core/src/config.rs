@@ -314,6 +314,7 @@ pub const LIMITS: &[Limit] = &[
     limit("field_sums", 0.0, true, MAX_FIELD_SUMS as f64, true, ""),
     limit("area_fraction", 0.0, false, MAX_AREA_FRACTION, false, ""),
     limit("volume_fraction", 0.0, false, MAX_VOLUME_FRACTION, false, ""),
+    limit("size_ratio", 1.0, true, MAX_SIZE_RATIO, true, ""),
 ];
 
 fn two() -> u8 {
@@ -814,13 +815,6 @@ impl EngineConfig {
         }
         if !self.fields.is_empty() {
             let text = format!("{:?}", self.fields);
-            if self.is_mixture() {
-                return Err(Error::config(
-                    "fields",
-                    &text,
-                    "are not available for mixtures yet (their temperature needs each particle's mass)",
-                ));
-            }
             if self.fields.len() != 2 {
                 return Err(Error::config("fields", &text, "must be two numbers of cells, [nx, nz] (in 3D averaged over y)"));
             }

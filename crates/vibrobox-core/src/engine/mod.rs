@@ -208,6 +208,8 @@ pub struct Engine<C: Calendar = TournamentTree, V: Vector = Vec2> {
     pub(crate) large: Vec<u32>,
     /// Scratch list of cells for the neighbourhood of a large particle.
     pub(crate) block_cells: Vec<u32>,
+    /// The radius of every particle when there is one species.
+    pub(crate) one_radius: Option<f64>,
     pub(crate) gravity: f64,
     pub(crate) width: f64,
     pub(crate) half_width: f64,
@@ -536,13 +538,19 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         });
         let coarse_fields = (cfg.fields.len() == 2).then(|| {
             let (w, depth, m) = (cfg.width, cfg.depth, kinds[0].mass);
-            Fields::new(dims, cfg.fields[0], cfg.fields[1], w, depth, z_min, z_hi, period_z, m, cfg.blocks, phase_bins)
+            let f = Fields::new(dims, cfg.fields[0], cfg.fields[1], w, depth, z_min, z_hi, period_z, m, cfg.blocks, phase_bins);
+            if cfg.is_mixture() {
+                f.weighted()
+            } else {
+                f
+            }
         });
         // + 0.0 turns −0.0 into +0.0: the calendar orders times by their bits.
         let mut snapshot_times: Vec<f64> = cfg.snapshot_times.iter().map(|t| t + 0.0).collect();
         snapshot_times.sort_by(f64::total_cmp);
         let (narrow_x, narrow_y, narrow_z) =
             (!closed_x && narrow(grid.nx, 0), three_d && !closed_y && narrow(grid.ny, 1), periodic && narrow(grid.nz, 2));
+        let one_radius = (kinds.len() == 1).then(|| kinds[0].radius);
         Engine {
             n,
             kinds,
@@ -550,6 +558,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             shares,
             large,
             block_cells: Vec::new(),
+            one_radius,
             gravity: cfg.gravity,
             width: cfg.width,
             // A closed axis has no periodic images: its minimum image is the separation itself.
