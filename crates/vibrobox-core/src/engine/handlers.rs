@@ -156,7 +156,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                 }
             }
         };
-        match self.kinds[self.kind[i] as usize].reach {
+        match self.kinds[self.species_of(i)].reach {
             None => {
                 let (fresh, nc) = grid.new_near_cells(c, dir);
                 for &cell in &fresh[..nc] {
@@ -198,7 +198,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let (mut ke, mut rot, mut pe) = (0.0, 0.0, 0.0);
         for k in 0..self.n {
             let d = self.disks[k];
-            let s = self.kind[k] as usize;
+            let s = self.species_of(k);
             let m = self.kinds[s].mass;
             let (p, v) = d.at(t, g);
             let e = kinetic(m, v);

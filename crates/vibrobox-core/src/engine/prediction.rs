@@ -35,7 +35,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                 }
             }
         };
-        match self.kinds[self.kind[i] as usize].reach {
+        match self.kinds[self.species_of(i)].reach {
             None => {
                 let (cells, nc) = g.near_cells(c);
                 for &cell in &cells[..nc] {

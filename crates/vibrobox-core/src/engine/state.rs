@@ -127,13 +127,23 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     /// Mass of particle i [kg].
     #[inline(always)]
     pub(super) fn mass_of(&self, i: usize) -> f64 {
-        self.kinds[self.kind[i] as usize].mass
+        self.kinds[self.species_of(i)].mass
+    }
+
+    /// The species index of particle i (0 for one species, without reading the table).
+    #[inline(always)]
+    pub(super) fn species_of(&self, i: usize) -> usize {
+        if self.kinds.len() == 1 {
+            0
+        } else {
+            self.kind[i] as usize
+        }
     }
 
     /// The mass shares and radii of particles i and j, for their collision.
     #[inline]
     pub(super) fn bodies(&self, i: usize, j: usize) -> PairBodies {
-        self.shares[self.kind[i] as usize * self.kinds.len() + self.kind[j] as usize]
+        self.shares[self.species_of(i) * self.kinds.len() + self.species_of(j)]
     }
 
     #[inline]
