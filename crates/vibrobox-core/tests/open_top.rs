@@ -24,12 +24,11 @@
 //!   the top is fixed.
 //! - Bad configs are refused by key.
 
+mod twins;
+
 use std::collections::BTreeMap;
 use vibrobox_core::engine::WallId;
-use vibrobox_core::{
-    BoundaryZ, Calendar, Engine, Engine3d, EngineConfig, Error, EventKind, Frame, Neighbours, ReferenceHeap, TournamentTree, Vector,
-    Waveform,
-};
+use vibrobox_core::{BoundaryZ, Engine, Engine3d, EngineConfig, Error, EventKind, Frame, TournamentTree, Vector, Waveform};
 
 /// The paper's bed at n = 2 (200 disks, r(v), 20 Hz, A = 25 mm) with the open top; `height` is
 /// raised to 10 cm, the region where the disks start and the grid.
@@ -137,28 +136,10 @@ fn low_grid_bed() -> EngineConfig {
 }
 
 fn compare<V: Vector>(name: &str, cfg: EngineConfig, events: u64, collisions: usize) {
-    let mut tree = Engine::<TournamentTree, V>::with_calendar(cfg.clone()).unwrap();
-    let mut heap = Engine::<ReferenceHeap, V>::with_calendar(cfg.clone()).unwrap();
-    for k in 0..events {
-        let a = tree.step().unwrap_or_else(|e| panic!("{name}: event {k}: {e}"));
-        let b = heap.step().unwrap();
-        assert!(a == b && tree.time().to_bits() == heap.time().to_bits(), "{name}: event {k}: {a:?} vs {b:?}");
-        if k % 5000 == 0 {
-            tree.check().unwrap_or_else(|e| panic!("{name}: after event {k}: {e}"));
-        }
-    }
-    assert_eq!(tree.counters(), heap.counters(), "{name}");
-    let mut cells = Engine::<TournamentTree, V>::with_calendar(cfg.clone()).unwrap();
-    let mut all = Engine::<TournamentTree, V>::with_calendar(EngineConfig { neighbours: Neighbours::AllPairs, ..cfg.clone() }).unwrap();
-    cells.enable_trace();
-    all.enable_trace();
-    run_to(&mut cells, collisions);
-    run_to(&mut all, collisions);
-    let (a, b) = (cells.trace(), all.trace());
-    if let Some(k) = (0..a.len()).find(|&k| a[k].0.to_bits() != b[k].0.to_bits() || a[k].1 != b[k].1) {
-        panic!("{name}: physical event {k}: {:?} (cells) vs {:?} (all pairs)", a[k], b[k]);
-    }
-    assert_eq!(cells.disks(), all.disks(), "{name}");
+    let t = twins::agree::<V>(name, &cfg, events, collisions);
+    assert_eq!(t.tree_counters.lid_collisions, 0, "{name}: no lid, no lid collision");
+    let cells = t.cells;
+    let a = cells.trace();
     let pistons = a.iter().filter(|(_, k)| matches!(k, EventKind::WallCollision { wall: WallId::Piston, .. })).count();
     let pairs = a.iter().filter(|(_, k)| matches!(k, EventKind::PairCollision { .. })).count();
     assert!(pistons > 1000 && pairs > 1000, "{name}: {pistons} piston and {pairs} pair collisions");
@@ -167,12 +148,6 @@ fn compare<V: Vector>(name: &str, cfg: EngineConfig, events: u64, collisions: us
     let top = cfg.height;
     let above = cells.frame().z.iter().filter(|&&z| z > top).count();
     assert!(above > 0 || cells.summary()["profile_height"] > top, "{name}: nothing flew above the grid");
-}
-
-fn run_to<C: Calendar, V: Vector>(e: &mut Engine<C, V>, n: usize) {
-    while e.trace().len() < n {
-        e.step().unwrap();
-    }
 }
 
 #[test]

@@ -13,11 +13,10 @@
 //!   dissipated still hold, statistically (3σ and 2 %) and exactly over the window (10⁻⁹).
 //! - Bad configs are refused by key.
 
+mod twins;
+
 use vibrobox_core::engine::WallId;
-use vibrobox_core::{
-    BoundarySide, BoundaryZ, Calendar, Engine, Engine3d, EngineConfig, Error, EventKind, Frame, Neighbours, ReferenceHeap, Restitution,
-    Vector,
-};
+use vibrobox_core::{BoundarySide, BoundaryZ, Engine, Engine3d, EngineConfig, Error, EventKind, Frame, Restitution, Vector};
 
 /// The paper's bed (r(v), 20 Hz) in a box 40 mm wide closed by side walls with r(v), n = 4.
 fn walled_bed_2d() -> EngineConfig {
@@ -45,37 +44,9 @@ fn side_hits(trace: &[(f64, EventKind)]) -> usize {
 }
 
 fn compare<V: Vector>(name: &str, cfg: EngineConfig, events: u64, collisions: usize) {
-    let mut tree = Engine::<vibrobox_core::TournamentTree, V>::with_calendar(cfg.clone()).unwrap();
-    let mut heap = Engine::<ReferenceHeap, V>::with_calendar(cfg.clone()).unwrap();
-    for k in 0..events {
-        let a = tree.step().unwrap_or_else(|e| panic!("{name}: event {k}: {e}"));
-        let b = heap.step().unwrap();
-        assert!(a == b && tree.time().to_bits() == heap.time().to_bits(), "{name}: event {k}: {a:?} vs {b:?}");
-        if k % 5000 == 0 {
-            tree.check().unwrap_or_else(|e| panic!("{name}: after event {k}: {e}"));
-        }
-    }
-    assert_eq!(tree.counters(), heap.counters(), "{name}");
-    assert!(tree.counters().side_collisions > 100, "{name}: {:?}", tree.counters());
-    let mut cells = Engine::<vibrobox_core::TournamentTree, V>::with_calendar(cfg.clone()).unwrap();
-    let mut all =
-        Engine::<vibrobox_core::TournamentTree, V>::with_calendar(EngineConfig { neighbours: Neighbours::AllPairs, ..cfg }).unwrap();
-    cells.enable_trace();
-    all.enable_trace();
-    run_to(&mut cells, collisions);
-    run_to(&mut all, collisions);
-    let (a, b) = (cells.trace(), all.trace());
-    if let Some(k) = (0..a.len()).find(|&k| a[k].0.to_bits() != b[k].0.to_bits() || a[k].1 != b[k].1) {
-        panic!("{name}: physical event {k}: {:?} (cells) vs {:?} (all pairs)", a[k], b[k]);
-    }
-    assert_eq!(cells.disks(), all.disks(), "{name}");
-    assert!(side_hits(a) > 50, "{name}: {} side wall collisions", side_hits(a));
-}
-
-fn run_to<C: Calendar, V: Vector>(e: &mut Engine<C, V>, n: usize) {
-    while e.trace().len() < n {
-        e.step().unwrap();
-    }
+    let t = twins::agree::<V>(name, &cfg, events, collisions);
+    assert!(t.tree_counters.side_collisions > 100, "{name}: {:?}", t.tree_counters);
+    assert!(side_hits(t.cells.trace()) > 50, "{name}: {} side wall collisions", side_hits(t.cells.trace()));
 }
 
 #[test]
