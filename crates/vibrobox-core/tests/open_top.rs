@@ -304,3 +304,30 @@ fn a_mixture_on_the_open_top_is_exact_and_carried() {
     eprintln!("open-top mixture: P_piston = {pp:.6} ± {err:.6}, weight / L = {weight:.6} ({:+.3} %)", 100.0 * (pp / weight - 1.0));
     assert!((pp - weight).abs() <= 3.0 * err && (pp - weight).abs() <= 0.02 * weight, "P_piston = {pp} ± {err}, weight {weight}");
 }
+
+#[test]
+fn an_open_top_run_continues_from_the_last_state_of_another() {
+    // initial.from on the open top: the last frame of a 20 Hz run, centres far above the grid
+    // included, starts a 25 Hz run at t = 0 with exactly those states (bit for bit), every
+    // invariant holding, and the new run keeps its weight on the piston (P_piston = N m g / L
+    // within 3σ + 2 %, as above).
+    let mut first = Engine::new(low_grid_bed()).unwrap();
+    first.advance(2.0, u64::MAX).unwrap();
+    let last = first.frame();
+    assert!(last.z.iter().any(|&z| z > low_grid_bed().height), "some centre above the grid");
+    let mut ramp = EngineConfig { frequency: 25.0, ..low_grid_bed() };
+    (ramp.warmup_seconds, ramp.measure_seconds) = (0.5, 6.0);
+    let mut next: Engine = Engine::from_frame(ramp.clone(), &last).unwrap();
+    next.check().unwrap();
+    let start = next.frame();
+    for (a, b) in [(&start.x, &last.x), (&start.z, &last.z), (&start.vx, &last.vx), (&start.vz, &last.vz)] {
+        assert!(a.iter().zip(b.iter()).all(|(p, q)| p.to_bits() == q.to_bits()), "the state is taken as it is");
+    }
+    next.run().unwrap();
+    next.check().unwrap();
+    let s = next.summary();
+    let weight = ramp.particles as f64 * ramp.mass * ramp.gravity / ramp.width;
+    let (p, e) = (s["piston_pressure"], s["piston_pressure_err"]);
+    assert!((p - weight).abs() < 3.0 * e + 0.02 * weight, "P_piston {p} ± {e} vs {weight}");
+    assert_eq!(next.counters().lid_collisions, 0);
+}
