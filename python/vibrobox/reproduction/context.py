@@ -16,7 +16,8 @@ from vibrobox.io.atomic import write_with
 from vibrobox.reproduction.studies import Scale
 from vibrobox.sweep import SweepSpec
 
-__all__ = ["Context", "Derived", "done", "fmt", "point_dir", "point_label", "write_derived"]
+__all__ = ["Context", "Derived", "done", "fmt", "momentum_claim", "point_dir", "point_label",
+           "write_derived"]
 
 #: A target's derived tables, by the stem of their file in ``OUT/tables``.
 Derived = dict[str, Any]
@@ -64,6 +65,17 @@ def done(table: pd.DataFrame) -> pd.DataFrame:
 def fmt(x: float | None, digits: int = 3) -> str:
     """A number for a claim's text (``nan`` for a missing one)."""
     return "nan" if x is None or not np.isfinite(x) else f"{x:.{digits}g}"
+
+
+def momentum_claim(ctx: Context, deviation: pd.Series, claim: str, key: str) -> None:
+    """vibrobox's own check that P_piston − P_lid is the weight (per length or area): the largest
+    relative ``deviation`` over the points, within 5 % at every point to agree (nothing when
+    there are no points)."""
+    if len(deviation):
+        ctx.claim(claim, f"largest relative deviation {fmt(float(deviation.abs().max()))} over "
+                  f"{len(deviation)} points",
+                  "agrees" if deviation.abs().max() < 0.05 else "partly", key=key,
+                  note="criterion: within 5 % at every point")
 
 
 def point_dir(ctx: Context, table: pd.DataFrame, **match: Any) -> Path | None:

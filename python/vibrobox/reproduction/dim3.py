@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from vibrobox import analysis as an
-from vibrobox.reproduction.context import Context, Derived, done, fmt
+from vibrobox.reproduction.context import Context, Derived, done, momentum_claim
 from vibrobox.reproduction.plotting import freq_colors, pyplot, save
 
 __all__ = ["claims", "draw", "tables"]
@@ -125,12 +125,8 @@ def claims(ctx: Context, derived: Derived) -> None:
                   f"over {len(box)} (n, f)",
                   "agrees" if within == 1 else "partly" if within >= 0.5 else "disagrees",
                   key="dim3.box", note="criterion: within 3 standard errors + 5 % at every point")
-    mom = derived["momentum"]
-    if len(mom):
-        ctx.claim("vibrobox (3D): P_piston − P_lid = N m g / (L_x L_y)",
-                  f"largest relative deviation {fmt(float(mom.abs().max()))} over {len(mom)} "
-                  "points", "agrees" if mom.abs().max() < 0.05 else "partly",
-                  key="dim3.momentum", note="criterion: within 5 % at every point")
+    momentum_claim(ctx, derived["momentum"], "vibrobox (3D): P_piston − P_lid = N m g / (L_x L_y)",
+                   "dim3.momentum")
 
 
 def draw(ctx: Context, derived: Derived) -> None:

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from vibrobox import analysis as an
-from vibrobox.reproduction.context import Context, Derived, done, fmt
+from vibrobox.reproduction.context import Context, Derived, done, momentum_claim
 from vibrobox.reproduction.plotting import pyplot, save
 
 __all__ = ["claims", "draw", "tables"]
@@ -104,12 +104,9 @@ def claims(ctx: Context, derived: Derived) -> None:
                   "agrees" if diff.max() <= 0.15 else "partly" if diff.median() <= 0.15
                   else "disagrees", key="waveform.theta",
                   note="criterion: within 0.15 at every n (agrees) or at half of them (partly)")
-    mom = derived["momentum"]
-    if len(mom):
-        ctx.claim("vibrobox (sine and parabolas): P_piston − P_lid = N m g / L",
-                  f"largest relative deviation {fmt(float(mom.abs().max()))} over {len(mom)} "
-                  "points", "agrees" if mom.abs().max() < 0.05 else "partly",
-                  key="waveform.momentum", note="criterion: within 5 % at every point")
+    momentum_claim(ctx, derived["momentum"],
+                   "vibrobox (sine and parabolas): P_piston − P_lid = N m g / L",
+                   "waveform.momentum")
 
 
 def draw(ctx: Context, derived: Derived) -> None:
