@@ -9,7 +9,9 @@
 //!   long vertical flights cross fewer of them). A particle can only touch particles
 //!   in its own cell and the 8 (2D) or 26 (3D) around it. Cell c = (iz ny + iy) nx + ix, so a
 //!   2D grid numbers its cells exactly as before the third axis existed.
-//! - Each cell keeps a doubly linked list of its disks (insert, remove: O(1), no allocation).
+//! - Each cell keeps a singly linked list of its disks (insert: O(1); remove walks the cell's
+//!   list, which holds a few disks: cells are about one diameter wide; no allocation). A
+//!   backward link would cost 4 bytes per disk for no measurable gain.
 //! - A disk leaving its cell is an event (a *cell crossing*, predicted by `toi_disk_cell_*`);
 //!   on it, the disk moves to the next cell and is predicted only against the row or column of
 //!   cells that just became adjacent.
@@ -53,7 +55,6 @@ pub struct CellGrid {
     div_nx: FastDiv,
     div_ny: FastDiv,
     next: Vec<u32>,
-    prev: Vec<u32>,
     cell_of: Vec<u32>,
     /// Per disk: number of periodic wraps in x since its coordinates were last re-based.
     pub image_x: Vec<i32>,
@@ -130,7 +131,6 @@ impl CellGrid {
             div_nx: FastDiv::new(nx as u32),
             div_ny: FastDiv::new(ny as u32),
             next: vec![NONE; particles],
-            prev: vec![NONE; particles],
             cell_of: vec![NONE; particles],
             image_x: vec![0; particles],
             image_z: if periodic_z { vec![0; particles] } else { Vec::new() },
@@ -200,25 +200,23 @@ impl CellGrid {
     pub fn insert(&mut self, i: usize, c: usize) {
         let h = self.head[c];
         self.next[i] = h;
-        self.prev[i] = NONE;
-        if h != NONE {
-            self.prev[h as usize] = i as u32;
-        }
         self.head[c] = i as u32;
         self.cell_of[i] = c as u32;
     }
 
     fn remove(&mut self, i: usize) {
         let c = self.cell_of[i] as usize;
-        let (p, n) = (self.prev[i], self.next[i]);
-        if p != NONE {
-            self.next[p as usize] = n;
-        } else {
-            self.head[c] = n;
+        let after = self.next[i];
+        if self.head[c] == i as u32 {
+            self.head[c] = after;
+            return;
         }
-        if n != NONE {
-            self.prev[n as usize] = p;
+        // The cell's list holds i (the grid's invariant): walk to the disk before it.
+        let mut k = self.head[c] as usize;
+        while self.next[k] != i as u32 {
+            k = self.next[k] as usize;
         }
+        self.next[k] = after;
     }
 
     /// Moves disk `i` to cell `c` (no-op when it is there already).
@@ -562,7 +560,6 @@ impl CellGrid {
     pub fn memory_bytes(&self) -> usize {
         4 * (self.head.capacity()
             + self.next.capacity()
-            + self.prev.capacity()
             + self.cell_of.capacity()
             + self.image_x.capacity()
             + self.image_z.capacity()
@@ -577,7 +574,6 @@ impl CellGrid {
 pub struct CellLinks {
     pub head: Vec<u32>,
     pub next: Vec<u32>,
-    pub prev: Vec<u32>,
     pub cell_of: Vec<u32>,
     pub image_x: Vec<i32>,
     /// Empty when z is not periodic.
@@ -592,7 +588,6 @@ impl CellGrid {
         CellLinks {
             head: self.head.clone(),
             next: self.next.clone(),
-            prev: self.prev.clone(),
             cell_of: self.cell_of.clone(),
             image_x: self.image_x.clone(),
             image_z: self.image_z.clone(),
@@ -602,14 +597,13 @@ impl CellGrid {
 
     /// Installs lists from outside (a checkpoint) into this grid, after verifying that they
     /// are lists of this grid: every length, every index in range, each disk in exactly one
-    /// list (the one of the cell it records), `prev` the inverse of `next`, no cycle. On
+    /// list (the one of the cell it records), no cycle. On
     /// refusal the grid is unchanged and the message says what is wrong.
     pub fn restore(&mut self, links: CellLinks) -> Result<(), String> {
         let (cells, n) = (self.cells(), self.next.len());
         for (name, len, want) in [
             ("head", links.head.len(), cells),
             ("next", links.next.len(), n),
-            ("prev", links.prev.len(), n),
             ("cell_of", links.cell_of.len(), n),
             ("image_x", links.image_x.len(), n),
             ("image_z", links.image_z.len(), if self.periodic_z { n } else { 0 }),
@@ -628,14 +622,13 @@ impl CellGrid {
         };
         in_range("head", &links.head)?;
         in_range("next", &links.next)?;
-        in_range("prev", &links.prev)?;
         if let Some(i) = links.cell_of.iter().position(|&c| c as usize >= cells) {
             return Err(format!("cell grid: disk {i} is in cell {}, the grid has {cells} cells", links.cell_of[i]));
         }
         let mut seen = vec![false; n];
         let mut count = 0usize;
         for (c, &h) in links.head.iter().enumerate() {
-            let (mut k, mut before) = (h, NONE);
+            let mut k = h;
             while k != NONE {
                 let i = k as usize;
                 if seen[i] {
@@ -646,10 +639,6 @@ impl CellGrid {
                 if links.cell_of[i] as usize != c {
                     return Err(format!("cell grid: disk {i} is in the list of cell {c} but records cell {}", links.cell_of[i]));
                 }
-                if links.prev[i] != before {
-                    return Err(format!("cell grid: prev of disk {i} is {}, its list says {before}", links.prev[i] as i64));
-                }
-                before = k;
                 k = links.next[i];
             }
         }
@@ -657,8 +646,8 @@ impl CellGrid {
             let i = seen.iter().position(|&s| !s).unwrap_or(0);
             return Err(format!("cell grid: disk {i} is in no cell list"));
         }
-        let CellLinks { head, next, prev, cell_of, image_x, image_z, image_y } = links;
-        (self.head, self.next, self.prev, self.cell_of) = (head, next, prev, cell_of);
+        let CellLinks { head, next, cell_of, image_x, image_z, image_y } = links;
+        (self.head, self.next, self.cell_of) = (head, next, cell_of);
         (self.image_x, self.image_z, self.image_y) = (image_x, image_z, image_y);
         Ok(())
     }

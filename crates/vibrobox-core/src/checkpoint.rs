@@ -38,8 +38,9 @@ pub const MAGIC: &[u8; 16] = b"vibrobox-ckpt\0\0\0";
 /// dilute boxes get cells taller than a diameter, so the same config has another grid, whose
 /// lists an older checkpoint does not hold; 6: 3D, snapshot frames with y, vy and the ω vector;
 /// 7: mixtures, the profiles and mean heights of each species; 8: the profiles' top and the
-/// warm-up's highest centre, for the open top).
-pub const FORMAT: u32 = 8;
+/// warm-up's highest centre, for the open top; 9: 32-bit stamps, singly linked cell lists, and
+/// the TC model's clocks only when it is on).
+pub const FORMAT: u32 = 9;
 /// The version of vibrobox-core, which must match to read a checkpoint.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Bytes of the SHA-256 digest at the end.
@@ -65,7 +66,7 @@ pub mod raw {
     pub struct State<V: Vector = Vec2> {
         pub config_json: String,
         pub disks: Vec<Disk<V>>,
-        pub stamp: Vec<u64>,
+        pub stamp: Vec<u32>,
         pub last_collision: Vec<f64>,
         pub slots: Vec<Slot>,
         pub cells: CellLinks,
@@ -212,12 +213,20 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         }
         let mut e = Self::skeleton(cfg);
         let n = e.n;
-        for (name, len) in
-            [("disks", s.disks.len()), ("stamp", s.stamp.len()), ("last_collision", s.last_collision.len()), ("slots", s.slots.len())]
-        {
-            if len != n {
-                return refuse(format!("{name} has {len} entries, the config has {n} particles"));
+        // The TC model's clocks exist only when it is on (t_c > 0).
+        let clocks = if e.contact_time > 0.0 { n } else { 0 };
+        for (name, len, want) in [
+            ("disks", s.disks.len(), n),
+            ("stamp", s.stamp.len(), n),
+            ("last_collision", s.last_collision.len(), clocks),
+            ("slots", s.slots.len(), n),
+        ] {
+            if len != want {
+                return refuse(format!("{name} has {len} entries, expected {want} (the config has {n} particles)"));
             }
+        }
+        if let Some(i) = s.stamp.iter().position(|&k| k > crate::engine::STAMP_LIMIT) {
+            return refuse(format!("disk {i}: stamp {} is above the limit {}", s.stamp[i], crate::engine::STAMP_LIMIT));
         }
         let now = s.now;
         if !(now.is_finite() && now >= 0.0) {
@@ -330,7 +339,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
 
 /// A slot read from outside: times not NaN and not before the clock, a partner that is another
 /// disk with a stamp it has had, a wall that exists in this box, a crossing direction.
-fn check_slot<C: Calendar, V: Vector>(e: &Engine<C, V>, i: usize, s: &Slot, stamp: &[u64], now: f64) -> std::result::Result<(), String> {
+fn check_slot<C: Calendar, V: Vector>(e: &Engine<C, V>, i: usize, s: &Slot, stamp: &[u32], now: f64) -> std::result::Result<(), String> {
     for (name, t) in [("pair", s.pair_time), ("wall", s.wall_time), ("cell", s.cell_time)] {
         if t.is_nan() || t < now {
             return Err(format!("{name} event at {t} s, the clock is at {now} s"));
@@ -341,7 +350,8 @@ fn check_slot<C: Calendar, V: Vector>(e: &Engine<C, V>, i: usize, s: &Slot, stam
         if j >= e.n || j == i {
             return Err(format!("partner {j} is not another disk (N = {})", e.n));
         }
-        if s.partner_stamp > stamp[j] {
+        // Out of date when the stamps were renumbered: STALE_STAMP, ahead of every stamp.
+        if s.partner_stamp > stamp[j] && s.partner_stamp != crate::engine::STALE_STAMP {
             return Err(format!("partner stamp {} is ahead of disk {j}'s stamp {}", s.partner_stamp, stamp[j]));
         }
     } else if s.pair_time.is_finite() {

@@ -99,3 +99,28 @@ fn snapshots_are_the_states_at_the_requested_times() {
         }
     }
 }
+
+/// Stamps are 32 bits and renumbered from zero before one would overflow (engine/mod.rs,
+/// `STAMP_LIMIT`). With the limit lowered to 2 the renumbering runs every few collisions, and
+/// the run must be the same bit for bit as with the real limit: the paper's bed (TC model,
+/// r(v)), with a checkpoint taken after renumberings (its slots hold out-of-date predictions
+/// marked stale) and the run continued from it.
+#[test]
+fn renumbering_the_stamps_changes_nothing() {
+    let cfg = EngineConfig { measure_seconds: 0.5, ..EngineConfig::paper_bed(2.0) };
+    let reference = finished(cfg.clone());
+    let mut e = Engine::new(cfg).unwrap();
+    e.set_stamp_limit(2);
+    let half = 0.5 * e.end_time();
+    while !e.advance(half, 1_000_000).unwrap() {}
+    assert!(e.stamps().iter().all(|&k| k <= 2), "a stamp passed the lowered limit");
+    e.check().unwrap();
+    let mut e: Engine = Engine::load_checkpoint(&e.save_checkpoint().unwrap()).unwrap();
+    e.set_stamp_limit(2);
+    e.run().unwrap();
+    assert!(e.stamps().iter().all(|&k| k <= 2));
+    assert_eq!(summary_bits(&reference.summary()), summary_bits(&e.summary()));
+    assert!(reference.disks().iter().map(bits).eq(e.disks().iter().map(bits)), "final states differ");
+    assert_eq!(reference.counters(), e.counters());
+    assert!(e.counters().collisions() > 10_000);
+}

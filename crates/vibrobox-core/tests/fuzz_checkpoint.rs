@@ -110,6 +110,24 @@ fn occupied_cell(s: &raw::State) -> (usize, usize) {
     (0..c.head.len()).find(|&k| c.head[k] != u32::MAX).map(|k| (k, c.head[k] as usize)).expect("a disk somewhere")
 }
 
+/// Moves disk i from its cell's list to the head of cell `to`'s, keeping every list consistent
+/// (the lists are singly linked: the disk before i is found by walking its cell).
+fn move_in_lists(c: &mut vibrobox_core::cells::CellLinks, i: usize, to: usize) {
+    let from = c.cell_of[i] as usize;
+    if c.head[from] == i as u32 {
+        c.head[from] = c.next[i];
+    } else {
+        let mut k = c.head[from] as usize;
+        while c.next[k] != i as u32 {
+            k = c.next[k] as usize;
+        }
+        c.next[k] = c.next[i];
+    }
+    c.next[i] = c.head[to];
+    c.head[to] = i as u32;
+    c.cell_of[i] = to as u32;
+}
+
 #[test]
 fn forged_states_with_valid_checksums_are_refused_by_name() {
     for (name, good) in systems() {
@@ -119,7 +137,6 @@ fn forged_states_with_valid_checksums_are_refused_by_name() {
             let k = s.cells.head.iter().position(|&h| h != u32::MAX).unwrap();
             s.cells.head[k] = n as u32;
         });
-        forged(name, &good, "prev link out of range", "not a disk index", |s| s.cells.prev[n - 1] = n as u32 + 3);
         forged(name, &good, "cell index out of range", "the grid has", |s| s.cells.cell_of[0] = s.cells.head.len() as u32);
         forged(name, &good, "a cycle in a cell list", "reached twice", |s| {
             let (_, first) = occupied_cell(s);
@@ -142,25 +159,8 @@ fn forged_states_with_valid_checksums_are_refused_by_name() {
             // Consistent lists, but disk i is listed in a cell far from its position.
             let i = 0usize;
             let c = &mut s.cells;
-            let old = c.cell_of[i] as usize;
-            let (p, nx) = (c.prev[i], c.next[i]);
-            if p != u32::MAX {
-                c.next[p as usize] = nx;
-            } else {
-                c.head[old] = nx;
-            }
-            if nx != u32::MAX {
-                c.prev[nx as usize] = p;
-            }
-            let new = (old + c.head.len() / 2 + 1) % c.head.len();
-            let h = c.head[new];
-            c.next[i] = h;
-            c.prev[i] = u32::MAX;
-            if h != u32::MAX {
-                c.prev[h as usize] = i as u32;
-            }
-            c.head[new] = i as u32;
-            c.cell_of[i] = new as u32;
+            let new = (c.cell_of[i] as usize + c.head.len() / 2 + 1) % c.head.len();
+            move_in_lists(c, i, new);
         });
         forged(name, &good, "NaN position", "non-finite", |s| s.disks[3].pos.x = f64::NAN);
         forged(name, &good, "infinite velocity", "non-finite", |s| s.disks[1].vel.z = f64::INFINITY);
@@ -203,25 +203,8 @@ fn forged_states_with_valid_checksums_are_refused_by_name() {
             b.pos.x += 1e-5;
             let c0 = s.cells.cell_of[0];
             let c = &mut s.cells;
-            let old = c.cell_of[1] as usize;
-            if old != c0 as usize {
-                let (p, nx) = (c.prev[1], c.next[1]);
-                if p != u32::MAX {
-                    c.next[p as usize] = nx;
-                } else {
-                    c.head[old] = nx;
-                }
-                if nx != u32::MAX {
-                    c.prev[nx as usize] = p;
-                }
-                let h = c.head[c0 as usize];
-                c.next[1] = h;
-                c.prev[1] = u32::MAX;
-                if h != u32::MAX {
-                    c.prev[h as usize] = 1;
-                }
-                c.head[c0 as usize] = 1;
-                c.cell_of[1] = c0;
+            if c.cell_of[1] != c0 {
+                move_in_lists(c, 1, c0 as usize);
                 c.image_x[1] = c.image_x[0];
                 // Wrap counts along z exist only in a box periodic in z.
                 if !c.image_z.is_empty() {

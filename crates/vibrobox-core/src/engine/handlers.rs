@@ -29,10 +29,10 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let (a, b) = pair_mut(&mut self.disks, i, j);
         let impact = collide_disks(&mut a.vel, &mut b.vel, &mut a.omega, &mut b.omega, normal, r, rough, &bodies);
         if let Some(imp) = impact {
-            self.stamp[i] += 1;
-            self.stamp[j] += 1;
-            self.last_collision[i] = t;
-            self.last_collision[j] = t;
+            self.bump_stamp(i);
+            self.bump_stamp(j);
+            self.clock_collision(i, t);
+            self.clock_collision(j, t);
             let m = self.mass_of(i);
             self.observe(ImpactRecord {
                 time: t,
@@ -84,8 +84,8 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                     *d.pos.axis_mut(V::DIM - 1) = deepest;
                 }
             }
-            self.stamp[i] += 1;
-            self.last_collision[i] = t;
+            self.bump_stamp(i);
+            self.clock_collision(i, t);
             self.observe(ImpactRecord {
                 time: t,
                 between: Contact::Wall { i, wall: id },

@@ -60,7 +60,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     pub fn heap_bytes(&self) -> HeapBytes {
         HeapBytes {
             particles: self.disks.capacity() * size_of::<Disk<V>>() + self.kind.capacity(),
-            stamps: self.stamp.capacity() * size_of::<u64>() + self.last_collision.capacity() * size_of::<f64>(),
+            stamps: self.stamp.capacity() * size_of::<u32>() + self.last_collision.capacity() * size_of::<f64>(),
             slots: self.slots.capacity() * size_of::<Slot>(),
             grid: self.grid.memory_bytes(),
             calendar: self.calendar.memory_bytes(),

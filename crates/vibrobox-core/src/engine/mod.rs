@@ -96,6 +96,15 @@ fn cell_stretch_z(cfg: &EngineConfig, span: f64) -> f64 {
 
 pub(crate) const NO_PARTNER: u32 = u32::MAX;
 
+/// Stamps are 32 bits (4 bytes per particle and per slot less than 64): before any stamp would
+/// pass this limit, every stamp is renumbered from zero (`Engine::renumber_stamps`), and a slot
+/// whose prediction was already out of date gets `STALE_STAMP`, which no stamp reaches. Whether
+/// each prediction is current is unchanged by the renumbering, so the event sequence is the
+/// one 64-bit stamps give (`tests/determinism.rs`).
+pub(crate) const STAMP_LIMIT: u32 = u32::MAX - 1;
+/// The partner stamp of a prediction that was out of date when the stamps were renumbered.
+pub(crate) const STALE_STAMP: u32 = u32::MAX;
+
 /// A species is *large* when its diameter exceeds this many times the smallest: the cells are
 /// then sized for the others, and a large particle looks for its partners in the block of
 /// cells its reach covers, while every other particle looks at the large ones directly. Below
@@ -240,7 +249,11 @@ pub struct Engine<C: Calendar = TournamentTree, V: Vector = Vec2> {
     pub(crate) side_axes: Vec<(usize, f64)>,
     pub(crate) contact_time: f64,
     pub(crate) disks: Vec<Disk<V>>,
-    pub(crate) stamp: Vec<u64>,
+    /// Per particle: its collisions so far, modulo renumbering (`bump_stamp`), so that a
+    /// prediction can tell whether its partner's trajectory changed since.
+    pub(crate) stamp: Vec<u32>,
+    /// The highest stamp before all are renumbered (`STAMP_LIMIT`; lowered by tests only).
+    pub(crate) stamp_limit: u32,
     pub(crate) last_collision: Vec<f64>,
     pub(crate) slots: Vec<Slot>,
     pub(crate) grid: CellGrid,
@@ -580,7 +593,9 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             contact_time: cfg.contact_time,
             disks: vec![Disk::default(); n],
             stamp: vec![0; n],
-            last_collision: vec![f64::NEG_INFINITY; n],
+            stamp_limit: STAMP_LIMIT,
+            // Without the TC model nothing reads them: 8 bytes per particle not held.
+            last_collision: if cfg.contact_time > 0.0 { vec![f64::NEG_INFINITY; n] } else { Vec::new() },
             slots: vec![Slot::EMPTY; n],
             grid,
             calendar: C::with_leaves(n + 1),

@@ -1,7 +1,7 @@
 //! The persistent per-disk state (stored in checkpoints) and the engine's state primitives:
 //! bringing a disk's local clock up to date, minimum images, the TC-model clock.
 
-use super::{Engine, NO_PARTNER};
+use super::{Engine, NO_PARTNER, STALE_STAMP, STAMP_LIMIT};
 use crate::calendar::Calendar;
 use crate::cells::CellGrid;
 use crate::collision::PairBodies;
@@ -59,7 +59,7 @@ pub enum WallEvent {
 pub struct Slot {
     pub pair_time: f64,
     pub partner: u32,
-    pub partner_stamp: u64,
+    pub partner_stamp: u32,
     pub wall_time: f64,
     pub wall: WallEvent,
     pub cell_time: f64,
@@ -171,9 +171,53 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         self.shares[self.species_of(i) * self.kinds.len() + self.species_of(j)]
     }
 
+    /// Counts a change of particle i's trajectory (a collision): predictions made with its old
+    /// stamp are out of date.
+    #[inline]
+    pub(super) fn bump_stamp(&mut self, i: usize) {
+        if self.stamp[i] >= self.stamp_limit {
+            self.renumber_stamps();
+        }
+        self.stamp[i] += 1;
+    }
+
+    /// Every stamp back to zero, each slot's partner stamp to zero where its prediction is
+    /// current and to `STALE_STAMP` where it is not (no stamp ever equals it).
+    #[cold]
+    fn renumber_stamps(&mut self) {
+        for s in &mut self.slots {
+            if s.partner != NO_PARTNER {
+                let current = self.stamp[s.partner as usize] == s.partner_stamp;
+                s.partner_stamp = if current { 0 } else { STALE_STAMP };
+            }
+        }
+        self.stamp.fill(0);
+    }
+
+    /// The particles' stamps (tests: they stay at or below the limit).
+    #[doc(hidden)]
+    pub fn stamps(&self) -> &[u32] {
+        &self.stamp
+    }
+
+    /// Lowers the stamp limit (tests: renumbering happens every few collisions instead of
+    /// every 4 × 10⁹ of one particle).
+    #[doc(hidden)]
+    pub fn set_stamp_limit(&mut self, limit: u32) {
+        self.stamp_limit = limit.clamp(1, STAMP_LIMIT);
+    }
+
     #[inline]
     pub(super) fn within_contact_time(&self, i: usize, t: f64) -> bool {
-        t - self.last_collision[i] < self.contact_time
+        self.contact_time > 0.0 && t - self.last_collision[i] < self.contact_time
+    }
+
+    /// Records a collision of particle i at time t for the TC model (no clock without it).
+    #[inline]
+    pub(super) fn clock_collision(&mut self, i: usize, t: f64) {
+        if let Some(c) = self.last_collision.get_mut(i) {
+            *c = t;
+        }
     }
 
     /// The whole periods to take out of separation `d` to make it the minimum image (exact and
