@@ -68,21 +68,32 @@ pub fn first_contact(c0: f64, c1: f64, c2: f64) -> Option<f64> {
 /// velocity `dv` first touch at distance `sigma` [m]. Gravity cancels in the relative motion.
 #[inline(always)]
 pub fn toi_disk_disk<V: Vector>(dr: V, dv: V, sigma: f64) -> Option<f64> {
+    let t = toi_disk_disk_or_never(dr, dv, sigma);
+    (t < f64::INFINITY).then_some(t)
+}
+
+/// [`toi_disk_disk`] as a time, `f64::INFINITY` for never, computed without a branch on the
+/// pair's geometry: whether a candidate approaches, and whether it then hits, is a coin toss
+/// in a gas, and the predictor loops are faster computing every time (the square root of a
+/// negative discriminant is a NaN that is not selected) than guessing which to compute.
+#[inline(always)]
+pub fn toi_disk_disk_or_never<V: Vector>(dr: V, dv: V, sigma: f64) -> f64 {
+    // first_contact(c0, 2b, |dv|²) written out for the closing case (c1 < 0, c2 ≥ 0); the
+    // factors of 2 are exact, so the bits are the same. b ≥ 0: separating or sliding past;
+    // c0 ≤ 0 and closing: touching or overlapping by rounding, a contact now; otherwise the
+    // smaller root, if the discriminant is not negative.
     let b = dr.dot(dv);
-    if b >= 0.0 {
-        return None; // separating or sliding past: the fast common case
-    }
-    // first_contact(c0, 2b, |dv|²) written out for this case (c1 < 0, c2 ≥ 0); the factors
-    // of 2 are exact, so the bits are the same.
     let c0 = dr.norm2() - sigma * sigma;
-    if c0 <= 0.0 {
-        return Some(0.0); // touching or overlapping by rounding, and closing: now
-    }
     let disc = b * b - dv.norm2() * c0;
-    if disc < 0.0 {
-        return None;
+    let root = c0 / (-b + disc.sqrt());
+    let touching = c0 <= 0.0;
+    let hit = (b < 0.0) & (touching | (disc >= 0.0));
+    let t = if touching { 0.0 } else { root };
+    if hit {
+        t
+    } else {
+        f64::INFINITY
     }
-    Some(c0 / (-b + disc.sqrt()))
 }
 
 /// Time until a disk at height `z` with vertical velocity `vz` under `gravity` (along −z)

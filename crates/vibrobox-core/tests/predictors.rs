@@ -23,6 +23,7 @@ use vibrobox_core::toi::{
     PistonQuery,
 };
 use vibrobox_core::vec2::Vec2;
+use vibrobox_core::{Vec3, Vector};
 
 const RADIUS: f64 = 1e-3;
 const SIGMA: f64 = 2e-3;
@@ -237,6 +238,36 @@ proptest! {
         };
         let ok = agree(toi_disk_disk(dr, dv, SIGMA), gap, horizon, 20_000, 2.0 * dv.norm2()).map_err(TestCaseError::fail)?;
         prop_assume!(ok);
+    }
+
+    /// The predictor computes every candidate's time without branching on its geometry; it must
+    /// give the bits of the textbook branches (b ≥ 0: never; c0 ≤ 0: now; Δ < 0: never; else
+    /// the smaller root by the cancellation-free quotient), here written out as the reference,
+    /// over separations from overlapping by rounding to six diameters, in 2D and 3D.
+    #[test]
+    fn disk_disk_without_branches_gives_the_bits_of_the_branches(
+        dist in prop_oneof![0.999..1.001f64, 1.0..6.0f64], ang in 0.0..std::f64::consts::TAU, tilt in -1.5..1.5f64,
+        vx in -1.0..1.0f64, vy in -1.0..1.0f64, vz in -1.0..1.0f64) {
+        fn branches(b: f64, norm2: f64, dv2: f64) -> Option<f64> {
+            if b >= 0.0 {
+                return None;
+            }
+            let c0 = norm2 - SIGMA * SIGMA;
+            if c0 <= 0.0 {
+                return Some(0.0);
+            }
+            let disc = b * b - dv2 * c0;
+            if disc < 0.0 {
+                return None;
+            }
+            Some(c0 / (-b + disc.sqrt()))
+        }
+        let bits = |t: Option<f64>| t.map(f64::to_bits);
+        let (dr, dv) = (dist * SIGMA * Vec2::new(ang.cos(), ang.sin()), Vec2::new(vx, vz));
+        prop_assert_eq!(bits(toi_disk_disk(dr, dv, SIGMA)), bits(branches(dr.dot(dv), dr.norm2(), dv.norm2())));
+        let dr3 = Vec3::new(ang.cos() * tilt.cos(), ang.sin() * tilt.cos(), tilt.sin()).scale(dist * SIGMA);
+        let dv3 = Vec3::new(vx, vy, vz);
+        prop_assert_eq!(bits(toi_disk_disk(dr3, dv3, SIGMA)), bits(branches(dr3.dot(dv3), dr3.norm2(), dv3.norm2())));
     }
 
     /// Just after a collision (at contact, separating) there is no new contact: they move apart

@@ -151,9 +151,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let c = grid.cell_of(i);
         let mut consider = |j: usize| {
             if j != i {
-                if let Some(t) = self.pair_time_with(&a, ra, j) {
-                    improved |= best.offer(t, j);
-                }
+                improved |= best.offer(self.pair_time_with(&a, ra, j), j);
             }
         };
         match self.kinds[self.species_of(i)].reach {

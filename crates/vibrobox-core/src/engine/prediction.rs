@@ -4,7 +4,9 @@
 use super::{Bottom, Disk, Engine, WallEvent, WallId, NO_PARTNER};
 use crate::calendar::Calendar;
 use crate::init::from_axes;
-use crate::toi::{toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk, toi_disk_floor, toi_disk_lid, Flight, PistonContact, PistonQuery};
+use crate::toi::{
+    toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk_or_never, toi_disk_floor, toi_disk_lid, Flight, PistonContact, PistonQuery,
+};
 use crate::vector::Vector;
 
 impl<C: Calendar, V: Vector> Engine<C, V> {
@@ -30,9 +32,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let c = g.cell_of(i);
         let mut consider = |j: usize| {
             if j != i && j != skip {
-                if let Some(t) = self.pair_time_with(&a, ra, j) {
-                    best.offer(t, j);
-                }
+                best.offer(self.pair_time_with(&a, ra, j), j);
             }
         };
         match self.kinds[self.species_of(i)].reach {
@@ -60,8 +60,9 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     /// Contact time of disk `a` (a copy of a stored state, of radius `ra`) with disk j on
     /// their current trajectories, computed at the later of their local times, so that it does
     /// not depend on who asks, or when: the pair (i, j) gives the same bits as (j, i).
+    /// `f64::INFINITY` when they never touch on these trajectories.
     #[inline(always)]
-    pub(super) fn pair_time_with(&self, a: &Disk<V>, ra: f64, j: usize) -> Option<f64> {
+    pub(super) fn pair_time_with(&self, a: &Disk<V>, ra: f64, j: usize) -> f64 {
         let b = &self.disks[j];
         let sigma = ra + self.radius_of(j);
         let tr = if b.t > a.t { b.t } else { a.t };
@@ -72,7 +73,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         // at tr, which may lie long before now. Gravity cancels in the relative motion.
         let now_sep = dr + dv.scale(self.now - tr);
         let d0 = dr - self.image_shift(now_sep);
-        let mut t = toi_disk_disk(d0, dv, sigma);
+        let mut t = toi_disk_disk_or_never(d0, dv, sigma);
         // Where the block of cells can hold more than one image of a partner — the twin's single
         // cell, or a box fewer than four cells across (more, for a large particle's block) —
         // the neighbouring images are predicted too. Each disk stays in its cell (within one
@@ -93,13 +94,16 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                         if (kx, ky, kz) != (0, 0, 0) {
                             let (mx, my, mz) = (m[0] + kx as f64, m[1] + ky as f64, m[2] + kz as f64);
                             let shift: V = from_axes([self.width * mx, self.depth * my, hz * mz]);
-                            t = earlier(t, toi_disk_disk(dr - shift, dv, sigma));
+                            let u = toi_disk_disk_or_never(dr - shift, dv, sigma);
+                            if u < t {
+                                t = u;
+                            }
                         }
                     }
                 }
             }
         }
-        t.map(|tau| tr + tau)
+        tr + t
     }
 
     /// Next wall event of disk i, the piston search starting no earlier than `not_before`.
@@ -221,16 +225,6 @@ fn first_crossing(a: Option<(f64, i8)>, b: Option<(f64, i8)>) -> Option<(f64, i8
     }
 }
 
-/// The earlier of two optional times.
-#[inline]
-fn earlier(a: Option<f64>, b: Option<f64>) -> Option<f64> {
-    match (a, b) {
-        (Some(x), Some(y)) => Some(if y < x { y } else { x }),
-        (x, None) => x,
-        (None, y) => y,
-    }
-}
-
 /// The best pair candidate found so far: the earliest time, ties to the lower index, so that
 /// the result does not depend on the order the candidates come in.
 #[derive(Clone, Copy, Debug)]
@@ -242,10 +236,13 @@ pub(super) struct Candidate {
 impl Candidate {
     pub const NONE: Candidate = Candidate { time: f64::INFINITY, partner: NO_PARTNER };
 
-    /// Takes (t, j) if it is better; says whether it did.
+    /// Takes (t, j) if it is better; says whether it did. Never (`f64::INFINITY`) is not a
+    /// candidate. One branch, rarely taken once a good candidate is in: the conditions are
+    /// combined without short-circuits.
     #[inline(always)]
     pub fn offer(&mut self, t: f64, j: usize) -> bool {
-        if t < self.time || (t == self.time && (j as u32) < self.partner) {
+        let better = (t < self.time) | ((t == self.time) & ((j as u32) < self.partner) & (t < f64::INFINITY));
+        if better {
             self.time = t;
             self.partner = j as u32;
             true
