@@ -38,8 +38,8 @@ pub const MAGIC: &[u8; 16] = b"vibrobox-ckpt\0\0\0";
 /// dilute boxes get cells taller than a diameter, so the same config has another grid, whose
 /// lists an older checkpoint does not hold; 6: 3D, snapshot frames with y, vy and the ω vector;
 /// 7: mixtures, the profiles and mean heights of each species; 8: the profiles' top and the
-/// warm-up's highest centre, for the open top; 9: 32-bit stamps, singly linked cell lists, and
-/// the TC model's clocks only when it is on).
+/// warm-up's highest centre, for the open top; 9: 26-bit stamps in one word with the slot's
+/// tags, singly linked cell lists, and the TC model's clocks only when it is on).
 pub const FORMAT: u32 = 9;
 /// The version of vibrobox-core, which must match to read a checkpoint.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -351,13 +351,13 @@ fn check_slot<C: Calendar, V: Vector>(e: &Engine<C, V>, i: usize, s: &Slot, stam
             return Err(format!("partner {j} is not another disk (N = {})", e.n));
         }
         // Out of date when the stamps were renumbered: STALE_STAMP, ahead of every stamp.
-        if s.partner_stamp > stamp[j] && s.partner_stamp != crate::engine::STALE_STAMP {
-            return Err(format!("partner stamp {} is ahead of disk {j}'s stamp {}", s.partner_stamp, stamp[j]));
+        if s.partner_stamp() > stamp[j] && s.partner_stamp() != crate::engine::STALE_STAMP {
+            return Err(format!("partner stamp {} is ahead of disk {j}'s stamp {}", s.partner_stamp(), stamp[j]));
         }
     } else if s.pair_time.is_finite() {
         return Err(format!("pair event at {} s without a partner", s.pair_time));
     }
-    let wall_ok = match s.wall {
+    let wall_ok = match s.wall() {
         WallEvent::None => s.wall_time == f64::INFINITY,
         WallEvent::Lid => e.lid_height.is_some(),
         WallEvent::Piston => !matches!(e.bottom, crate::engine::Bottom::Open),
@@ -365,12 +365,15 @@ fn check_slot<C: Calendar, V: Vector>(e: &Engine<C, V>, i: usize, s: &Slot, stam
         WallEvent::Side(id) => id.is_side() && e.walls[id as usize].is_some(),
     };
     if !wall_ok {
-        return Err(format!("wall event {:?} at {} s does not exist in this box", s.wall, s.wall_time));
+        return Err(format!("wall event {:?} at {} s does not exist in this box", s.wall(), s.wall_time));
     }
     // ±1 along x, ±2 along z, ±3 along y (3D only).
-    let y_ok = V::DIM == 3 && s.cell_dir.abs() == 3;
-    if s.cell_time.is_finite() && ![-2, -1, 1, 2].contains(&s.cell_dir) && !y_ok {
-        return Err(format!("cell crossing in direction {}", s.cell_dir));
+    if s.dir_code() == 7 {
+        return Err("cell crossing direction code 7".into());
+    }
+    let y_ok = V::DIM == 3 && s.cell_dir().abs() == 3;
+    if s.cell_time.is_finite() && ![-2, -1, 1, 2].contains(&s.cell_dir()) && !y_ok {
+        return Err(format!("cell crossing in direction {}", s.cell_dir()));
     }
     Ok(())
 }

@@ -180,7 +180,7 @@ fn forged_states_with_valid_checksums_are_refused_by_name() {
         forged(name, &good, "a partner stamp from the future", "partner stamp", |s| {
             let i = (0..n).find(|&i| s.slots[i].partner != u32::MAX).unwrap();
             let j = s.slots[i].partner as usize;
-            s.slots[i].partner_stamp = s.stamp[j] + 1;
+            s.slots[i].set_partner_stamp(s.stamp[j] + 1);
         });
         forged(name, &good, "a NaN event time", "event at NaN", |s| s.slots[0].wall_time = f64::NAN);
         forged(name, &good, "a disk's clock ahead of the engine's", "local time", |s| s.disks[0].t = s.now + 1.0);

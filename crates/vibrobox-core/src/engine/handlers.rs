@@ -138,7 +138,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
 
     pub(super) fn on_cell_crossing(&mut self, i: usize) {
         self.counters.cell_crossings += 1;
-        let dir = self.slots[i].cell_dir;
+        let dir = self.slots[i].cell_dir();
         self.grid.cross(i, dir);
         // Keep the current candidate (even if stale: its stamp will tell), add the new cells
         // (and the large particles, which the new cells may not hold).
@@ -174,7 +174,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             let s = &mut self.slots[i];
             s.pair_time = best.time.max(self.now);
             s.partner = best.partner;
-            s.partner_stamp = self.stamp[best.partner as usize];
+            s.set_partner_stamp(self.stamp[best.partner as usize]);
         }
         self.predict_cell(i);
         self.schedule(i);

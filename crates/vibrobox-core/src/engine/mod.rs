@@ -96,14 +96,15 @@ fn cell_stretch_z(cfg: &EngineConfig, span: f64) -> f64 {
 
 pub(crate) const NO_PARTNER: u32 = u32::MAX;
 
-/// Stamps are 32 bits (4 bytes per particle and per slot less than 64): before any stamp would
+/// Stamps are 26 bits (a slot keeps its partner's in one word with its two tags; 4 bytes per
+/// particle and 12 per slot less than 64-bit stamps, counting the padding): before any stamp would
 /// pass this limit, every stamp is renumbered from zero (`Engine::renumber_stamps`), and a slot
 /// whose prediction was already out of date gets `STALE_STAMP`, which no stamp reaches. Whether
 /// each prediction is current is unchanged by the renumbering, so the event sequence is the
 /// one 64-bit stamps give (`tests/determinism.rs`).
-pub(crate) const STAMP_LIMIT: u32 = u32::MAX - 1;
+pub(crate) const STAMP_LIMIT: u32 = (1 << 26) - 2;
 /// The partner stamp of a prediction that was out of date when the stamps were renumbered.
-pub(crate) const STALE_STAMP: u32 = u32::MAX;
+pub(crate) const STALE_STAMP: u32 = (1 << 26) - 1;
 
 /// A species is *large* when its diameter exceeds this many times the smallest: the cells are
 /// then sized for the others, and a large particle looks for its partners in the block of
@@ -748,13 +749,13 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let i = leaf;
         if s.pair_time <= s.wall_time && s.pair_time <= s.cell_time {
             let j = s.partner as usize;
-            if self.stamp[j] == s.partner_stamp {
+            if self.stamp[j] == s.partner_stamp() {
                 EventKind::PairCollision { i, j }
             } else {
                 EventKind::StalePair { i }
             }
         } else if s.wall_time <= s.cell_time {
-            match s.wall {
+            match s.wall() {
                 WallEvent::Lid => EventKind::WallCollision { i, wall: WallId::Lid },
                 WallEvent::Piston => EventKind::WallCollision { i, wall: WallId::Piston },
                 WallEvent::Side(wall) => EventKind::WallCollision { i, wall },

@@ -54,7 +54,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let s = &mut self.slots[i];
         s.pair_time = best.time.max(self.now);
         s.partner = best.partner;
-        s.partner_stamp = if best.partner == NO_PARTNER { 0 } else { self.stamp[best.partner as usize] };
+        s.set_partner_stamp(if best.partner == NO_PARTNER { 0 } else { self.stamp[best.partner as usize] });
     }
 
     /// Contact time of disk `a` (a copy of a stored state, of radius `ra`) with disk j on
@@ -139,7 +139,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         }
         let s = &mut self.slots[i];
         s.wall_time = t.max(self.now);
-        s.wall = wall;
+        s.set_wall(wall);
     }
 
     /// The next side-wall contact of a disk on its stored trajectory: its centre reaches a
@@ -188,7 +188,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         match best {
             Some((tau, dir)) => {
                 s.cell_time = now + tau;
-                s.cell_dir = dir;
+                s.set_cell_dir(dir);
             }
             None => s.cell_time = f64::INFINITY,
         }

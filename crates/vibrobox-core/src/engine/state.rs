@@ -1,7 +1,7 @@
 //! The persistent per-disk state (stored in checkpoints) and the engine's state primitives:
 //! bringing a disk's local clock up to date, minimum images, the TC-model clock.
 
-use super::{Engine, NO_PARTNER, STALE_STAMP, STAMP_LIMIT};
+use super::{Engine, WallId, NO_PARTNER, STALE_STAMP, STAMP_LIMIT};
 use crate::calendar::Calendar;
 use crate::cells::CellGrid;
 use crate::collision::PairBodies;
@@ -41,41 +41,117 @@ impl<V: Vector> Disk<V> {
     }
 }
 
-/// Which wall event a disk will meet next (stored in checkpoints: keep the variants' order).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// Which wall event a disk will meet next (stored in checkpoints, in three bits of its slot).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[doc(hidden)]
 pub enum WallEvent {
     None,
     Lid,
     Piston,
     PistonSearch,
-    Side(super::WallId),
+    Side(WallId),
+}
+
+impl WallEvent {
+    /// Its three-bit code in a slot.
+    fn code(self) -> u32 {
+        match self {
+            WallEvent::None => 0,
+            WallEvent::Lid => 1,
+            WallEvent::Piston => 2,
+            WallEvent::PistonSearch => 3,
+            WallEvent::Side(WallId::Left) => 4,
+            WallEvent::Side(WallId::Right) => 5,
+            WallEvent::Side(WallId::Front) => 6,
+            WallEvent::Side(WallId::Back) => 7,
+            // Only side walls are side events (`predict_wall`); a slot read from a file is
+            // decoded, never encoded, so this arm is not reached.
+            WallEvent::Side(WallId::Piston | WallId::Lid) => 0,
+        }
+    }
+
+    fn from_code(code: u32) -> WallEvent {
+        match code & 7 {
+            1 => WallEvent::Lid,
+            2 => WallEvent::Piston,
+            3 => WallEvent::PistonSearch,
+            4 => WallEvent::Side(WallId::Left),
+            5 => WallEvent::Side(WallId::Right),
+            6 => WallEvent::Side(WallId::Front),
+            7 => WallEvent::Side(WallId::Back),
+            _ => WallEvent::None,
+        }
+    }
 }
 
 /// A disk's predicted events: its best pair candidate, its next wall event and its next cell
-/// crossing. Its calendar leaf holds the earliest of the three.
+/// crossing. Its calendar leaf holds the earliest of the three. 32 bytes: the partner's stamp
+/// (26 bits), the wall event (3) and the crossing direction (3) share one word.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[doc(hidden)]
 pub struct Slot {
     pub pair_time: f64,
-    pub partner: u32,
-    pub partner_stamp: u32,
     pub wall_time: f64,
-    pub wall: WallEvent,
     pub cell_time: f64,
-    pub cell_dir: i8,
+    pub partner: u32,
+    tags: u32,
 }
+
+/// Bits 0–25 of a slot's tags: the partner's stamp; 26–28: the wall event; 29–31: the crossing
+/// direction + 3.
+const STAMP_BITS: u32 = 26;
+const STAMP_MASK: u32 = (1 << STAMP_BITS) - 1;
+const WALL_SHIFT: u32 = STAMP_BITS;
+const DIR_SHIFT: u32 = STAMP_BITS + 3;
 
 impl Slot {
     pub(crate) const EMPTY: Slot = Slot {
         pair_time: f64::INFINITY,
-        partner: NO_PARTNER,
-        partner_stamp: 0,
         wall_time: f64::INFINITY,
-        wall: WallEvent::None,
         cell_time: f64::INFINITY,
-        cell_dir: 0,
+        partner: NO_PARTNER,
+        // Wall event None (0), crossing direction 0 (code 3).
+        tags: 3 << DIR_SHIFT,
     };
+
+    /// The partner's stamp when the pair was predicted (at most `STALE_STAMP`).
+    #[inline]
+    pub fn partner_stamp(&self) -> u32 {
+        self.tags & STAMP_MASK
+    }
+
+    #[inline]
+    pub fn set_partner_stamp(&mut self, stamp: u32) {
+        self.tags = (self.tags & !STAMP_MASK) | (stamp & STAMP_MASK);
+    }
+
+    /// The wall event predicted.
+    #[inline]
+    pub fn wall(&self) -> WallEvent {
+        WallEvent::from_code(self.tags >> WALL_SHIFT)
+    }
+
+    #[inline]
+    pub fn set_wall(&mut self, wall: WallEvent) {
+        self.tags = (self.tags & !(7 << WALL_SHIFT)) | (wall.code() << WALL_SHIFT);
+    }
+
+    /// The crossing direction predicted: ±1 along x, ±2 along z, ±3 along y, 0 for none.
+    #[inline]
+    pub fn cell_dir(&self) -> i8 {
+        ((self.tags >> DIR_SHIFT) & 7) as i8 - 3
+    }
+
+    #[inline]
+    pub fn set_cell_dir(&mut self, dir: i8) {
+        let code = (dir.clamp(-3, 3) + 3) as u32;
+        self.tags = (self.tags & !(7 << DIR_SHIFT)) | (code << DIR_SHIFT);
+    }
+
+    /// The crossing code as stored (7 is no direction: refused in a checkpoint).
+    pub(crate) fn dir_code(&self) -> u32 {
+        (self.tags >> DIR_SHIFT) & 7
+    }
 
     #[inline]
     pub(crate) fn earliest(&self) -> f64 {
@@ -187,8 +263,8 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     fn renumber_stamps(&mut self) {
         for s in &mut self.slots {
             if s.partner != NO_PARTNER {
-                let current = self.stamp[s.partner as usize] == s.partner_stamp;
-                s.partner_stamp = if current { 0 } else { STALE_STAMP };
+                let current = self.stamp[s.partner as usize] == s.partner_stamp();
+                s.set_partner_stamp(if current { 0 } else { STALE_STAMP });
             }
         }
         self.stamp.fill(0);
@@ -313,5 +389,35 @@ pub(super) fn pair_mut<T>(v: &mut [T], i: usize, j: usize) -> (&mut T, &mut T) {
     } else {
         let (a, b) = v.split_at_mut(i);
         (&mut b[0], &mut a[j])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The three fields sharing a slot's word do not disturb one another: every wall event, every
+    /// crossing direction and stamps up to the stale mark come back as they were set.
+    #[test]
+    fn a_slots_packed_fields_round_trip() {
+        use WallId::{Back, Front, Left, Right};
+        let walls = [WallEvent::None, WallEvent::Lid, WallEvent::Piston, WallEvent::PistonSearch]
+            .into_iter()
+            .chain([Left, Right, Front, Back].map(WallEvent::Side));
+        assert_eq!(std::mem::size_of::<Slot>(), 32);
+        for wall in walls {
+            for dir in -3..=3i8 {
+                for stamp in [0, 1, 12345, STAMP_LIMIT, STALE_STAMP] {
+                    let mut s = Slot::EMPTY;
+                    assert_eq!((s.wall(), s.cell_dir(), s.partner_stamp()), (WallEvent::None, 0, 0));
+                    s.set_cell_dir(dir);
+                    s.set_partner_stamp(stamp);
+                    s.set_wall(wall);
+                    assert_eq!((s.wall(), s.cell_dir(), s.partner_stamp()), (wall, dir, stamp));
+                    s.set_partner_stamp(7);
+                    assert_eq!((s.wall(), s.cell_dir(), s.partner_stamp()), (wall, dir, 7));
+                }
+            }
+        }
     }
 }
