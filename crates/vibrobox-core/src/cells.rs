@@ -10,8 +10,9 @@
 //!   in its own cell and the 8 (2D) or 26 (3D) around it. Cell c = (iz ny + iy) nx + ix, so a
 //!   2D grid numbers its cells exactly as before the third axis existed.
 //! - Each cell keeps a singly linked list of its disks (insert: O(1); remove walks the cell's
-//!   list, which holds a few disks: cells are about one diameter wide; no allocation). A
-//!   backward link would cost 4 bytes per disk for no measurable gain.
+//!   list: a few disks in cells about one diameter wide, and in larger cells never more than
+//!   the crossing that moves the disk then predicts against; no allocation). A backward link
+//!   would cost 4 bytes per disk for no measurable gain.
 //! - A disk leaving its cell is an event (a *cell crossing*, predicted by `toi_disk_cell_*`);
 //!   on it, the disk moves to the next cell and is predicted only against the row or column of
 //!   cells that just became adjacent.
