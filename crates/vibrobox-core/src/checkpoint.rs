@@ -368,8 +368,9 @@ fn check_slot<C: Calendar, V: Vector>(e: &Engine<C, V>, i: usize, s: &Slot, stam
         return Err(format!("wall event {:?} at {} s does not exist in this box", s.wall(), s.wall_time));
     }
     // ±1 along x, ±2 along z, ±3 along y (3D only).
-    if s.dir_code() == 7 {
-        return Err("cell crossing direction code 7".into());
+    // Three bits hold 7 codes of −3 … 3 and one (4) that is no direction at all.
+    if s.cell_dir() > 3 {
+        return Err(format!("cell crossing direction {}", s.cell_dir()));
     }
     let y_ok = V::DIM == 3 && s.cell_dir().abs() == 3;
     if s.cell_time.is_finite() && ![-2, -1, 1, 2].contains(&s.cell_dir()) && !y_ok {

@@ -96,15 +96,17 @@ fn cell_stretch_z(cfg: &EngineConfig, span: f64) -> f64 {
 
 pub(crate) const NO_PARTNER: u32 = u32::MAX;
 
-/// Stamps are 26 bits (a slot keeps its partner's in one word with its two tags; 4 bytes per
-/// particle and 12 per slot less than 64-bit stamps, counting the padding): before any stamp would
-/// pass this limit, every stamp is renumbered from zero (`Engine::renumber_stamps`), and a slot
+/// Stamps are 26 bits (a slot keeps its partner's in one word with its two tags: 4 bytes per
+/// particle and 8 per slot less than 64-bit stamps, counting the padding): before any stamp would
+/// pass `STAMP_LIMIT`, every stamp is renumbered from zero (`Engine::renumber_stamps`), and a slot
 /// whose prediction was already out of date gets `STALE_STAMP`, which no stamp reaches. Whether
 /// each prediction is current is unchanged by the renumbering, so the event sequence is the
 /// one 64-bit stamps give (`tests/determinism.rs`).
-pub(crate) const STAMP_LIMIT: u32 = (1 << 26) - 2;
+pub(crate) const STAMP_BITS: u32 = 26;
+/// The highest stamp a particle reaches.
+pub(crate) const STAMP_LIMIT: u32 = STALE_STAMP - 1;
 /// The partner stamp of a prediction that was out of date when the stamps were renumbered.
-pub(crate) const STALE_STAMP: u32 = (1 << 26) - 1;
+pub(crate) const STALE_STAMP: u32 = (1 << STAMP_BITS) - 1;
 
 /// A species is *large* when its diameter exceeds this many times the smallest: the cells are
 /// then sized for the others, and a large particle looks for its partners in the block of

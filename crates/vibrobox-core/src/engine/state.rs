@@ -1,7 +1,7 @@
 //! The persistent per-disk state (stored in checkpoints) and the engine's state primitives:
 //! bringing a disk's local clock up to date, minimum images, the TC-model clock.
 
-use super::{Engine, WallId, NO_PARTNER, STALE_STAMP, STAMP_LIMIT};
+use super::{Engine, WallId, NO_PARTNER, STALE_STAMP, STAMP_BITS, STAMP_LIMIT};
 use crate::calendar::Calendar;
 use crate::cells::CellGrid;
 use crate::collision::PairBodies;
@@ -99,8 +99,7 @@ pub struct Slot {
 
 /// Bits 0–25 of a slot's tags: the partner's stamp; 26–28: the wall event; 29–31: the crossing
 /// direction + 3.
-const STAMP_BITS: u32 = 26;
-const STAMP_MASK: u32 = (1 << STAMP_BITS) - 1;
+const STAMP_MASK: u32 = STALE_STAMP;
 const WALL_SHIFT: u32 = STAMP_BITS;
 const DIR_SHIFT: u32 = STAMP_BITS + 3;
 
@@ -146,11 +145,6 @@ impl Slot {
     pub fn set_cell_dir(&mut self, dir: i8) {
         let code = (dir.clamp(-3, 3) + 3) as u32;
         self.tags = (self.tags & !(7 << DIR_SHIFT)) | (code << DIR_SHIFT);
-    }
-
-    /// The crossing code as stored (7 is no direction: refused in a checkpoint).
-    pub(crate) fn dir_code(&self) -> u32 {
-        (self.tags >> DIR_SHIFT) & 7
     }
 
     #[inline]
@@ -277,7 +271,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     }
 
     /// Lowers the stamp limit (tests: renumbering happens every few collisions instead of
-    /// every 4 × 10⁹ of one particle).
+    /// every 6.7 × 10⁷ of one particle).
     #[doc(hidden)]
     pub fn set_stamp_limit(&mut self, limit: u32) {
         self.stamp_limit = limit.clamp(1, STAMP_LIMIT);
