@@ -3,7 +3,6 @@
 
 use super::{Bottom, Disk, Engine, WallEvent, WallId, NO_PARTNER};
 use crate::calendar::Calendar;
-use crate::init::from_axes;
 use crate::toi::{
     toi_disk_cell_x, toi_disk_cell_z, toi_disk_disk_or_never, toi_disk_floor, toi_disk_lid, Flight, PistonContact, PistonQuery,
 };
@@ -71,8 +70,8 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let (dr, dv) = (pa - pb, va - vb);
         // The periodic image is the one nearest *now* (where the grid found the partner), not
         // at tr, which may lie long before now. Gravity cancels in the relative motion.
-        let now_sep = dr + dv.scale(self.now - tr);
-        let d0 = dr - self.image_shift(now_sep);
+        let m = self.image_counts(dr + dv.scale(self.now - tr));
+        let d0 = dr - self.periods(m);
         let mut t = toi_disk_disk_or_never(d0, dv, sigma);
         // Where the block of cells can hold more than one image of a partner — the twin's single
         // cell, or a box fewer than four cells across (more, for a large particle's block) —
@@ -83,17 +82,14 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         // contact uses for the same image: the twin then predicts the same bits even when the
         // image nearest now is not the one that collides (long flights, as above an open top).
         if self.narrow_x || self.narrow_y || self.narrow_z {
-            let m = self.image_counts(now_sep);
             let kx_max = if self.narrow_x { 2 } else { 0 };
             let ky_max = if self.narrow_y { 2 } else { 0 };
             let kz_max = if self.narrow_z { 2 } else { 0 };
-            let hz = self.period_z.unwrap_or(0.0);
             for kx in -kx_max..=kx_max {
                 for ky in -ky_max..=ky_max {
                     for kz in -kz_max..=kz_max {
                         if (kx, ky, kz) != (0, 0, 0) {
-                            let (mx, my, mz) = (m[0] + kx as f64, m[1] + ky as f64, m[2] + kz as f64);
-                            let shift: V = from_axes([self.width * mx, self.depth * my, hz * mz]);
+                            let shift = self.periods([m[0] + kx as f64, m[1] + ky as f64, m[2] + kz as f64]);
                             let u = toi_disk_disk_or_never(dr - shift, dv, sigma);
                             if u < t {
                                 t = u;

@@ -7,6 +7,7 @@ use crate::cells::CellGrid;
 use crate::collision::PairBodies;
 use crate::config::EngineConfig;
 use crate::drive::Drive;
+use crate::init::from_axes;
 use crate::vec2::Vec2;
 use crate::vector::Vector;
 use serde::{Deserialize, Serialize};
@@ -294,24 +295,14 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     /// antisymmetric: the shift for −d is minus the shift for d, bit for bit).
     #[inline]
     pub(super) fn image_shift(&self, d: V) -> V {
-        let mut s = V::ZERO;
-        let dx = d.axis(0);
-        if dx.abs() > self.half_width {
-            *s.axis_mut(0) = self.width * (dx / self.width).round();
-        }
-        if V::DIM == 3 {
-            let dy = d.axis(1);
-            if dy.abs() > self.half_depth {
-                *s.axis_mut(1) = self.depth * (dy / self.depth).round();
-            }
-        }
-        if let Some(h) = self.period_z {
-            let dz = d.z();
-            if dz.abs() > 0.5 * h {
-                *s.axis_mut(V::DIM - 1) = h * (dz / h).round();
-            }
-        }
-        s
+        self.periods(self.image_counts(d))
+    }
+
+    /// The separation of `m` whole periods along each axis (m = 0 along an axis without
+    /// images gives +0, as no shift at all).
+    #[inline]
+    pub(super) fn periods(&self, m: [f64; 3]) -> V {
+        from_axes([self.width * m[0], self.depth * m[1], self.period_z.unwrap_or(0.0) * m[2]])
     }
 
     /// The whole numbers of periods (x, y, z; 0 along an axis without images) that
