@@ -25,12 +25,13 @@ from vibrobox import sweep as sw
 
 pytestmark = requires_core
 
-# Points of one to two seconds each on this machine.
+# Points of about 1.5 s each on one core here (0.3 s at 600 periods was short enough for a fast
+# machine to finish every point between the first one's manifest and the signal).
 SLOW = """
 name = "slow"
 [set]
 "run.warmup_periods" = 5.0
-"run.measure_periods" = 600.0
+"run.measure_periods" = 3000.0
 "run.blocks" = 4
 "system.layers" = 1.0
 [grid]
