@@ -23,7 +23,7 @@ from support import cli_env, requires_core
 pytestmark = requires_core
 
 _RUN = ["--set", "system.layers=1", "--set", "run.warmup_periods=10",
-        "--set", "run.measure_periods=1500", "--set", "run.samples_per_period=8",
+        "--set", "run.measure_periods=4000", "--set", "run.samples_per_period=8",
         "--set", "output.snapshots=2", "-q"]
 
 _SWEEP = """

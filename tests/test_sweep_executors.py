@@ -185,7 +185,7 @@ def _pool_workers() -> list[int]:
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="finds the workers through /proc")
 def test_a_point_whose_pool_worker_is_killed_is_run_again(tmp_path: Path) -> None:
     spec = sw.SweepSpec.from_dict(
-        {"name": "w", "set": {"run.warmup_periods": 5.0, "run.measure_periods": 600.0,
+        {"name": "w", "set": {"run.warmup_periods": 5.0, "run.measure_periods": 3000.0,
                               "system.layers": 1.0},
          "grid": {"piston.frequency": [15.0, 25.0]}})
     killed: list[int] = []

@@ -18,12 +18,13 @@ from support import cli_env, dask_cluster, requires_core
 import vibrobox as vb
 from vibrobox import sweep as sw
 
-# Points of about a second each on this machine.
+# Points of about a second each on one core here (a fifth of that let a fast machine finish
+# them faster than the test looks).
 SLOW = """
 name = "slow"
 [set]
 "run.warmup_periods" = 5.0
-"run.measure_periods" = 400.0
+"run.measure_periods" = 2000.0
 "run.blocks" = 4
 "system.layers" = 1.0
 [grid]
@@ -95,7 +96,7 @@ def test_a_point_whose_worker_dies_is_rerun(tmp_path: Path) -> None:
 
     with dask_cluster(tmp_path / "dask-logs", workers=2) as address:
         spec = sw.SweepSpec.from_dict(
-            {"name": "w", "set": {"run.warmup_periods": 5.0, "run.measure_periods": 600.0,
+            {"name": "w", "set": {"run.warmup_periods": 5.0, "run.measure_periods": 3000.0,
                                   "system.layers": 1.0},
              "grid": {"piston.frequency": [15.0, 25.0]}})
         with Client(address, timeout=60) as client:
