@@ -418,7 +418,12 @@ fn the_fields_of_an_elastic_mixture_weigh_each_particle_by_its_mass() {
     // cell of about 20 particle-samples per sample is far smaller). Densities sum to N (1e-12).
     let mut cfg = bidisperse_gas();
     cfg.fields = vec![4, 4];
-    cfg.measure_seconds = 0.2;
+    // The measurement is long against the box's slowest shear modes, which carry each cell's
+    // mean velocity: they live about L²/(4π² ν) ≈ 0.1 s (L = 6 cm, ν ≈ λ v ≈ 10⁻³ m²/s) with
+    // amplitude about v_th √(2/N) ≈ 0.06 m/s, so over 2 s a cell's mean is about 0.02 m/s
+    // (seeds 1 to 6: the largest of the 32 components 0.015 to 0.031), below the bound of 0.05.
+    // Over 0.2 s it is 0.06 to 0.09, and the bound held by chance.
+    cfg.measure_seconds = 2.0;
     let mut e = Engine::new(cfg.clone()).unwrap();
     e.run().unwrap();
     let t = e.field_table().unwrap();
@@ -429,6 +434,8 @@ fn the_fields_of_an_elastic_mixture_weigh_each_particle_by_its_mass() {
     let mean_t: f64 = density.iter().zip(temperature).map(|(d, t)| d * volume * t).sum::<f64>() / n;
     let summary_t = e.summary()["temperature"];
     assert!((mean_t - summary_t).abs() < 0.01 * summary_t, "fields {mean_t:.5e} vs summary {summary_t:.5e}");
-    let vx = t.column("vx").unwrap();
-    assert!(vx.iter().all(|v| v.abs() < 0.05), "barycentric velocities {vx:?}");
+    for axis in ["vx", "vz"] {
+        let u = t.column(axis).unwrap();
+        assert!(u.iter().all(|v| v.abs() < 0.05), "barycentric velocities {axis} {u:?}");
+    }
 }
