@@ -218,7 +218,7 @@ pub fn toi_disk_sine(piston: &SinePiston, q: &PistonQuery) -> SineContact {
 /// `toi_disk_sine`, also returning the work it did.
 pub fn toi_disk_sine_counted(piston: &SinePiston, q: &PistonQuery) -> (SineContact, SineWork) {
     let mut work = SineWork::default();
-    let PistonQuery { flight, gravity, radius, not_before } = *q;
+    let PistonQuery { flight, gravity, radius, not_before, .. } = *q;
     let gap = Gap { piston, flight, gravity, radius };
     let t_from = not_before.max(flight.t);
     let m = gravity.abs() + piston.max_accel();

@@ -149,6 +149,12 @@ pub struct PistonQuery {
     pub radius: f64,
     /// The search starts at the later of this [s] and the flight's time.
     pub not_before: f64,
+    /// The disk's own next pair event [s] (+∞ if it has none). The two-parabola search may
+    /// stop at the first half-period that begins after it (`SearchAgainAt` its start): before
+    /// that the pair event comes, and either it is a collision, which changes the flight and
+    /// predicts again, or it is stale and the flight is unchanged, and the search resumes
+    /// there as it would have gone on, to the same bits. The sine's search ignores it.
+    pub until: f64,
 }
 
 /// What the piston predictor found.
@@ -183,6 +189,11 @@ pub fn toi_disk_piston(piston: &Piston, q: &PistonQuery, max_segments: u32) -> P
     let mut start = (t + enter).max(q.not_before);
     let mut seg = piston.segment_at(start);
     for _ in 0..max_segments {
+        // Most disks meet a partner or change cell many times per fall; a half-period after
+        // the pair event is searched only if that event leaves the flight as it is.
+        if start > q.until {
+            return PistonContact::SearchAgainAt(start);
+        }
         // Disk and piston at the segment's local start, then their gap as a quadratic.
         let s = start - t;
         let zd = z + vz * s - 0.5 * gravity * s * s;

@@ -375,7 +375,7 @@ fn piston_waveform_matches_spec() {
 /// The query of a disk of radius `RADIUS` at height `z` with vertical velocity `vz` at time `t`
 /// under gravity `g`, searched from `not_before`.
 fn query(t: f64, z: f64, vz: f64, g: f64, not_before: f64) -> PistonQuery {
-    PistonQuery { flight: Flight { t, z, vz }, gravity: g, radius: RADIUS, not_before }
+    PistonQuery { flight: Flight { t, z, vz }, gravity: g, radius: RADIUS, not_before, until: f64::INFINITY }
 }
 
 /// Runs the piston predictor the way the engine does: a search with a small budget of segments,

@@ -102,7 +102,8 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         tr + t
     }
 
-    /// Next wall event of disk i, the piston search starting no earlier than `not_before`.
+    /// Next wall event of disk i, the piston search starting no earlier than `not_before`; after
+    /// its pair prediction, whose time bounds the piston's search (`PistonQuery::until`).
     pub(super) fn predict_wall(&mut self, i: usize, not_before: f64) {
         let d = self.disks[i];
         let (z, vz, g) = (d.pos.z(), d.vel.z(), self.gravity);
@@ -110,7 +111,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let lid = self.lid_height.and_then(|h| toi_disk_lid(z, vz, g, h - radius)).map(|tau| (d.t + tau, WallEvent::Lid));
         let bottom = match self.bottom {
             Bottom::Floor(h) => toi_disk_floor(z, vz, g, h + radius).map(|tau| (d.t + tau, WallEvent::Piston)),
-            Bottom::Piston(p) => match p.contact(&PistonQuery { flight: Flight { t: d.t, z, vz }, gravity: g, radius, not_before }) {
+            Bottom::Piston(p) => match p.contact(&PistonQuery { flight: Flight { t: d.t, z, vz }, gravity: g, radius, not_before, until: self.slots[i].pair_time }) {
                 PistonContact::At(t) => Some((t, WallEvent::Piston)),
                 PistonContact::SearchAgainAt(t) => Some((t, WallEvent::PistonSearch)),
                 PistonContact::Never => None,
