@@ -151,7 +151,8 @@ mod tests {
 
     #[test]
     fn a_falling_disk_meets_either_piston_where_its_own_predictor_says() {
-        let q = PistonQuery { flight: Flight { t: 0.0, z: 0.01, vz: 0.0 }, gravity: 9.8, radius: 0.001, not_before: 0.0, until: f64::INFINITY };
+        let q =
+            PistonQuery { flight: Flight { t: 0.0, z: 0.01, vz: 0.0 }, gravity: 9.8, radius: 0.001, not_before: 0.0, until: f64::INFINITY };
         let (two, sine) = (Piston::new(0.025, 20.0), SinePiston::new(0.025, 20.0));
         assert_eq!(Drive::TwoParabola(two).contact(&q), toi_disk_piston(&two, &q, SEGMENTS_PER_SEARCH));
         let PistonContact::At(t) = Drive::Sine(sine).contact(&q) else { panic!("no contact with the sine") };

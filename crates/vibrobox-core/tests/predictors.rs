@@ -471,6 +471,52 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(1000))]
+
+    /// A disk between the piston's surface and 2 cm above the stroke: a search told the disk's
+    /// pair event (`until`), stopped at the first half-period after it and resumed there, as
+    /// the engine does after a stale pair event (the flight unchanged, the next pair event
+    /// later, or none), gives the bits of the search that was never stopped, whatever the
+    /// budget; and it never stops before `until`.
+    #[test]
+    fn a_search_stopped_at_the_pair_event_resumes_to_the_same_bits(
+            f in 10.0..50.0f64, phase in 0.0..5.0f64, above in -0.02..0.02f64, vz in -3.0..3.0f64,
+            pair_events in proptest::collection::vec(0.0..0.2f64, 1..6), budget in 1u32..10) {
+        let p = Piston::new(0.025, f);
+        let t = phase * p.period();
+        let z = (spec_piston_height(p.amplitude, f, t) + RADIUS).max(RADIUS + above);
+        let unbounded = piston_contact(&p, t, z, vz, G, budget, 10.0);
+        // Successive pair events, each after the last (a stale one, then the next prediction's).
+        let mut untils: Vec<f64> = pair_events.iter().scan(t, |u, dt| { *u += dt; Some(*u) }).collect();
+        untils.push(f64::INFINITY);
+        let (mut not_before, mut k, mut stops) = (t, 0, 0);
+        let resumed = loop {
+            let q = PistonQuery { until: untils[k], ..query(t, z, vz, G, not_before) };
+            match toi_disk_piston(&p, &q, budget) {
+                PistonContact::At(hit) => break Some(hit),
+                PistonContact::Never => break None,
+                PistonContact::SearchAgainAt(next) => {
+                    prop_assert!(next > not_before);
+                    if next > untils[k] {
+                        stops += 1;
+                        // The pair events before `next` came and were stale; the first one
+                        // after it bounds the resumed search.
+                        while next > untils[k] {
+                            k += 1;
+                        }
+                    }
+                    if next > t + 10.0 {
+                        break None;
+                    }
+                    not_before = next;
+                }
+            }
+        };
+        prop_assert_eq!(resumed.map(f64::to_bits), unbounded.map(f64::to_bits), "stopped {} times", stops);
+    }
+}
+
 /// A disk that never comes down to the top of the stroke (g = 0, moving up from above it) is
 /// `Never`. A disk hanging inside the stroke (g = 0, at rest, its lowest point 0.1 mm below the
 /// piston's highest position, at the piston's lowest point t = 0) is reached on the way up of

@@ -391,7 +391,10 @@ fn carry(p: &SinePiston, g: f64, t_start: f64, t_end: f64, flight: f64) -> (Vec<
     let radius = 1e-3;
     let (mut t, mut times, mut works) = (t_start, vec![t_start], Vec::new());
     while t < t_end {
-        let (r, w) = toi_disk_sine_counted(p, &PistonQuery { flight: on_piston(p, t, radius, 0.0), gravity: g, radius, not_before: t, until: f64::INFINITY });
+        let (r, w) = toi_disk_sine_counted(
+            p,
+            &PistonQuery { flight: on_piston(p, t, radius, 0.0), gravity: g, radius, not_before: t, until: f64::INFINITY },
+        );
         assert_work(&w);
         works.push(w);
         let next = match r {
@@ -495,7 +498,8 @@ fn tiny_approaching_overlap_collides_at_once() {
                 let mut fl = on_piston(&p, t, radius, -u);
                 fl.z -= overlap;
                 let h0 = fl.z - radius - p.height(t);
-                let (r, w) = toi_disk_sine_counted(&p, &PistonQuery { flight: fl, gravity: 9.8, radius, not_before: t, until: f64::INFINITY });
+                let (r, w) =
+                    toi_disk_sine_counted(&p, &PistonQuery { flight: fl, gravity: 9.8, radius, not_before: t, until: f64::INFINITY });
                 assert_work(&w);
                 match r {
                     SineContact::Hit(x) if h0 <= 0.0 => assert_eq!(x, t, "overlap {overlap}, u = {u}"),
@@ -524,7 +528,10 @@ fn zero_gravity() {
     let never = [(radius - 0.01, 1.01 * v), (radius + 0.01, 1.01 * v), (radius + 0.001, 1e-6), (radius + 0.001, 0.0)];
     for (z, vz) in never {
         for t in [0.0, 0.013, 0.031] {
-            let (r, w) = toi_disk_sine_counted(&p, &PistonQuery { flight: Flight { t, z, vz }, gravity: 0.0, radius, not_before: t, until: f64::INFINITY });
+            let (r, w) = toi_disk_sine_counted(
+                &p,
+                &PistonQuery { flight: Flight { t, z, vz }, gravity: 0.0, radius, not_before: t, until: f64::INFINITY },
+            );
             assert_eq!(r, SineContact::Never, "z = {z}, vz = {vz}, t = {t}");
             assert_work(&w);
         }
@@ -609,7 +616,11 @@ fn two_parabola_matches_brute_force_at_1e12() {
             let window = 1.25 * p.period();
             let mut not_before = t;
             let found = loop {
-                match toi_disk_piston(&p, &PistonQuery { flight: Flight { t, z, vz }, gravity: g, radius, not_before, until: f64::INFINITY }, budget) {
+                match toi_disk_piston(
+                    &p,
+                    &PistonQuery { flight: Flight { t, z, vz }, gravity: g, radius, not_before, until: f64::INFINITY },
+                    budget,
+                ) {
                     PistonContact::At(x) => break Found::Hit(x),
                     PistonContact::Never => break Found::NoneBefore(f64::INFINITY),
                     PistonContact::SearchAgainAt(x) => {

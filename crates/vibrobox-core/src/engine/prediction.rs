@@ -111,7 +111,13 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
         let lid = self.lid_height.and_then(|h| toi_disk_lid(z, vz, g, h - radius)).map(|tau| (d.t + tau, WallEvent::Lid));
         let bottom = match self.bottom {
             Bottom::Floor(h) => toi_disk_floor(z, vz, g, h + radius).map(|tau| (d.t + tau, WallEvent::Piston)),
-            Bottom::Piston(p) => match p.contact(&PistonQuery { flight: Flight { t: d.t, z, vz }, gravity: g, radius, not_before, until: self.slots[i].pair_time }) {
+            Bottom::Piston(p) => match p.contact(&PistonQuery {
+                flight: Flight { t: d.t, z, vz },
+                gravity: g,
+                radius,
+                not_before,
+                until: self.slots[i].pair_time,
+            }) {
                 PistonContact::At(t) => Some((t, WallEvent::Piston)),
                 PistonContact::SearchAgainAt(t) => Some((t, WallEvent::PistonSearch)),
                 PistonContact::Never => None,
