@@ -100,19 +100,20 @@ impl TournamentTree {
             return key(f64::INFINITY, base);
         }
         let block = &self.times[base..base + BLOCK];
-        // Four independent running minima (no long dependency chain), then the first leaf that
-        // holds the minimum: a tie goes to the lower leaf.
+        // Four independent running minima, each with its leaf (no long dependency chain, and
+        // selects rather than branches: which leaf wins is a coin toss). Within a lane the
+        // strict < keeps the lower leaf of a tie; across lanes the keys compare leaves too.
         let mut m = [block[0], block[1], block[2], block[3]];
-        for q in block[4..].chunks_exact(4) {
+        let mut at = [0usize, 1, 2, 3];
+        for (c, q) in block[4..].chunks_exact(4).enumerate() {
             for l in 0..4 {
-                m[l] = if q[l] < m[l] { q[l] } else { m[l] };
+                let take = q[l] < m[l];
+                m[l] = if take { q[l] } else { m[l] };
+                at[l] = if take { 4 * (c + 1) + l } else { at[l] };
             }
         }
-        let a = if m[1] < m[0] { m[1] } else { m[0] };
-        let b = if m[3] < m[2] { m[3] } else { m[2] };
-        let t = if b < a { b } else { a };
-        let k = block.iter().position(|&x| x == t).unwrap_or(0);
-        key(t, base + k)
+        let [k0, k1, k2, k3] = [0, 1, 2, 3].map(|l| key(m[l], base + at[l]));
+        k0.min(k1).min(k2.min(k3))
     }
 
     /// Checks that every block and internal node holds the earliest of what is below it.
