@@ -230,7 +230,14 @@ pub fn toi_disk_cell_x(x: f64, vx: f64, lo: f64, hi: f64) -> Option<(f64, i8)> {
 /// [lo, hi), and the side: +1 through `hi`, −1 through `lo`. Infinite bounds are never crossed.
 #[inline]
 pub fn toi_disk_cell_z(z: f64, vz: f64, gravity: f64, lo: f64, hi: f64) -> Option<(f64, i8)> {
-    let up = if hi.is_finite() { first_contact(hi - z, -vz, 0.5 * gravity) } else { None };
+    // Under gravity (g ≥ 0) a disk that rises reaches `hi`, if it does, before its apex and `lo`
+    // only after it, and one that does not rise never reaches `hi`: one root of the two is
+    // enough, except against a lift (g < 0), where both are taken and compared.
+    let lifted = gravity < 0.0;
+    let up = if hi.is_finite() && (vz > 0.0 || lifted) { first_contact(hi - z, -vz, 0.5 * gravity) } else { None };
+    if let (Some(a), false) = (up, lifted) {
+        return Some((a, 1));
+    }
     let down = if lo.is_finite() { first_contact(z - lo, vz, -0.5 * gravity) } else { None };
     match (up, down) {
         (Some(a), Some(b)) => Some(if a <= b { (a, 1) } else { (b, -1) }),

@@ -564,7 +564,8 @@ proptest! {
     /// below (infinite faces are never crossed), and a disk sitting exactly on a face moving
     /// into the cell (it just entered): it must not be reported leaving at τ = 0 through the face
     /// it came in by, but under gravity it may fall back out through it later — the regression
-    /// behind `cell_crossing_under_gravity_does_not_loop`.
+    /// behind `cell_crossing_under_gravity_does_not_loop`. The one root it takes gives the bits
+    /// of both roots taken and compared.
     #[test]
     fn cell_z_matches_brute_force(frac in 0.0..1.0f64, vz in -2.0..2.0f64, zero_g in any::<bool>(),
                                   open in 0u8..3, on_face in 0u8..3) {
@@ -577,6 +578,16 @@ proptest! {
         if open == 1 { lo = f64::NEG_INFINITY; }
         if open == 2 { hi = f64::INFINITY; }
         let predicted = toi_disk_cell_z(z, vz, g, lo, hi);
+        // The bits of both roots taken and compared, the earlier winning (up on a tie).
+        let up = if hi.is_finite() { first_contact(hi - z, -vz, 0.5 * g) } else { None };
+        let down = if lo.is_finite() { first_contact(z - lo, vz, -0.5 * g) } else { None };
+        let both = match (up, down) {
+            (Some(a), Some(b)) => Some(if a <= b { (a, 1) } else { (b, -1) }),
+            (Some(a), None) => Some((a, 1)),
+            (None, Some(b)) => Some((b, -1)),
+            (None, None) => None,
+        };
+        prop_assert_eq!(predicted.map(|(t, s)| (t.to_bits(), s)), both.map(|(t, s)| (t.to_bits(), s)));
         let gap = move |t: f64| {
             let zt = z + vz * t - 0.5 * g * t * t;
             (hi - zt).min(zt - lo)
