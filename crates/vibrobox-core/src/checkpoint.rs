@@ -39,8 +39,9 @@ pub const MAGIC: &[u8; 16] = b"vibrobox-ckpt\0\0\0";
 /// lists an older checkpoint does not hold; 6: 3D, snapshot frames with y, vy and the ω vector;
 /// 7: mixtures, the profiles and mean heights of each species; 8: the profiles' top and the
 /// warm-up's highest centre, for the open top; 9: 26-bit stamps in one word with the slot's
-/// tags, singly linked cell lists, and the TC model's clocks only when it is on).
-pub const FORMAT: u32 = 9;
+/// tags, singly linked cell lists, and the TC model's clocks only when it is on; 10: 25-bit
+/// stamps and a four-bit wall event, for the sine's deferred search).
+pub const FORMAT: u32 = 10;
 /// The version of vibrobox-core, which must match to read a checkpoint.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
 /// Bytes of the SHA-256 digest at the end.
@@ -357,11 +358,15 @@ fn check_slot<C: Calendar, V: Vector>(e: &Engine<C, V>, i: usize, s: &Slot, stam
     } else if s.pair_time.is_finite() {
         return Err(format!("pair event at {} s without a partner", s.pair_time));
     }
+    if !s.wall_code_is_known() {
+        return Err("wall event code not one of the nine".to_string());
+    }
     let wall_ok = match s.wall() {
         WallEvent::None => s.wall_time == f64::INFINITY,
         WallEvent::Lid => e.lid_height.is_some(),
         WallEvent::Piston => !matches!(e.bottom, crate::engine::Bottom::Open),
         WallEvent::PistonSearch => matches!(e.bottom, crate::engine::Bottom::Piston(_)),
+        WallEvent::PistonDeferred => matches!(e.bottom, crate::engine::Bottom::Piston(crate::drive::Drive::Sine(_))),
         WallEvent::Side(id) => id.is_side() && e.walls[id as usize].is_some(),
     };
     if !wall_ok {

@@ -122,6 +122,7 @@ impl Drive {
             Drive::Sine(p) => match toi_disk_sine(p, q) {
                 SineContact::Hit(t) => PistonContact::At(t),
                 SineContact::SearchFrom(t) => PistonContact::SearchAgainAt(t),
+                SineContact::PastUntil(t) => PistonContact::PastPairEvent(t),
                 SineContact::Never => PistonContact::Never,
             },
         }

@@ -159,6 +159,9 @@ pub enum SineContact {
     Hit(f64),
     /// No contact before this absolute time [s]: predict again from there.
     SearchFrom(f64),
+    /// No contact before this absolute time [s], past `PistonQuery::until`: predict again from
+    /// the flight's start, if the flight is still the same then.
+    PastUntil(f64),
     /// The disk provably never touches the piston.
     Never,
 }
@@ -218,7 +221,11 @@ pub fn toi_disk_sine(piston: &SinePiston, q: &PistonQuery) -> SineContact {
 /// `toi_disk_sine`, also returning the work it did.
 pub fn toi_disk_sine_counted(piston: &SinePiston, q: &PistonQuery) -> (SineContact, SineWork) {
     let mut work = SineWork::default();
-    let PistonQuery { flight, gravity, radius, not_before, .. } = *q;
+    let PistonQuery { flight, gravity, radius, not_before, until } = *q;
+    // Only a search from the flight's start stops at `until`: it is started again from there,
+    // and takes the same steps as far as it went (a search resumed after `SearchFrom` starts
+    // midway, and its steps would not be those of the search it continues).
+    let until = if not_before <= flight.t { until } else { f64::INFINITY };
     let gap = Gap { piston, flight, gravity, radius };
     let t_from = not_before.max(flight.t);
     let m = gravity.abs() + piston.max_accel();
@@ -263,6 +270,10 @@ pub fn toi_disk_sine_counted(piston: &SinePiston, q: &PistonQuery) -> (SineConta
     loop {
         if work.steps >= MAX_STEPS {
             return (SineContact::SearchFrom(a), work);
+        }
+        // Past the disk's pair event, which comes first: most flights end there.
+        if a > until {
+            return (SineContact::PastUntil(a), work);
         }
         work.steps += 1;
         let tau = lower_bound_root(ha - floor, da, m);

@@ -149,11 +149,12 @@ pub struct PistonQuery {
     pub radius: f64,
     /// The search starts at the later of this [s] and the flight's time.
     pub not_before: f64,
-    /// The disk's own next pair event [s] (+∞ if it has none). The two-parabola search may
-    /// stop at the first half-period that begins after it (`SearchAgainAt` its start): before
-    /// that the pair event comes, and either it is a collision, which changes the flight and
-    /// predicts again, or it is stale and the flight is unchanged, and the search resumes
-    /// there as it would have gone on, to the same bits. The sine's search ignores it.
+    /// The disk's own next pair event [s] (+∞ if it has none). The pair event comes first, and
+    /// either it is a collision, which changes the flight and predicts again, or it is stale
+    /// and leaves the flight as it is. So the two-parabola search may stop at the first
+    /// half-period that begins after it (`SearchAgainAt` its start), and resumes there as it
+    /// would have gone on, to the same bits; the sine's search, started at the flight's start,
+    /// may stop at its first step past it (`PastPairEvent`), and starts again from there.
     pub until: f64,
 }
 
@@ -164,6 +165,10 @@ pub enum PistonContact {
     At(f64),
     /// No contact within the searched segments: predict again at this absolute time [s].
     SearchAgainAt(f64),
+    /// No contact before this absolute time [s], which is past the disk's pair event
+    /// (`PistonQuery::until`): predict again from the flight's start if that event leaves the
+    /// flight as it is (the sine, whose search cannot be resumed midway to the same bits).
+    PastPairEvent(f64),
     /// The disk never comes down to the piston's highest position.
     Never,
 }

@@ -100,7 +100,7 @@ fn snapshots_are_the_states_at_the_requested_times() {
     }
 }
 
-/// Stamps are 26 bits and renumbered from zero before one would overflow (engine/mod.rs,
+/// Stamps are 25 bits and renumbered from zero before one would overflow (engine/mod.rs,
 /// `STAMP_LIMIT`). With the limit lowered to 2 the renumbering runs every few collisions, and
 /// the run must be the same bit for bit as with the real limit: the paper's bed (TC model,
 /// r(v)), with a checkpoint taken after renumberings (its slots hold out-of-date predictions

@@ -388,6 +388,7 @@ fn piston_contact(p: &Piston, t: f64, z: f64, vz: f64, g: f64, budget: u32, hori
         match toi_disk_piston(p, &query(t, z, vz, g, not_before), budget) {
             PistonContact::At(hit) => return Some(hit),
             PistonContact::Never => return None,
+            PistonContact::PastPairEvent(_) => panic!("the parabolas' search resumes at a half-period"),
             PistonContact::SearchAgainAt(next) => {
                 assert!(next > not_before, "the search does not advance: {next} after {not_before}");
                 if next > t + horizon {
@@ -496,6 +497,7 @@ proptest! {
             match toi_disk_piston(&p, &q, budget) {
                 PistonContact::At(hit) => break Some(hit),
                 PistonContact::Never => break None,
+                PistonContact::PastPairEvent(_) => panic!("the parabolas' search resumes at a half-period"),
                 PistonContact::SearchAgainAt(next) => {
                     prop_assert!(next > not_before);
                     if next > untils[k] {

@@ -265,6 +265,7 @@ impl SineCase {
             match r {
                 SineContact::Hit(t) => return Found::Hit(t),
                 SineContact::Never => return Found::NoneBefore(f64::INFINITY),
+                SineContact::PastUntil(_) => panic!("no pair event here (until = +∞)"),
                 SineContact::SearchFrom(t) => {
                     assert!(t > from, "the search does not advance: {t} after {from}");
                     if t >= until {
@@ -376,6 +377,76 @@ fn sine_matches_brute_force() {
     );
 }
 
+/// The engine's chain of searches for one flight from `t_from` (the flight's start): each call
+/// told a pair event (`untils`, increasing, then none) and, when it stops past one
+/// (`PastUntil`), started again from the flight's start with the next; after the budget
+/// (`SearchFrom`) it goes on from there. Returns the contact, or `None` past `horizon`.
+fn chain(case: &SineCase, untils: &[f64], horizon: f64) -> (Option<f64>, usize) {
+    let (mut from, mut k, mut restarts) = (case.flight.t, 0, 0);
+    loop {
+        let until = untils.get(k).copied().unwrap_or(f64::INFINITY);
+        let q = PistonQuery { flight: case.flight, gravity: case.g, radius: case.radius, not_before: from, until };
+        match toi_disk_sine_counted(&case.piston, &q).0 {
+            SineContact::Hit(t) => return (Some(t), restarts),
+            SineContact::Never => return (None, restarts),
+            SineContact::PastUntil(t) => {
+                assert!(t > until && from == case.flight.t, "stopped at {t}, pair event at {until}, search from {from}");
+                // The pair event was stale; the next one bounds the search started again.
+                while untils.get(k).is_some_and(|&u| u < t) {
+                    k += 1;
+                }
+                restarts += 1;
+                from = case.flight.t;
+            }
+            SineContact::SearchFrom(t) => {
+                if t > horizon {
+                    return (None, restarts);
+                }
+                from = t;
+            }
+        }
+    }
+}
+
+/// 2000 random flights from the piston's surface up to 2A above it, f in [5, 60] Hz, g = 9.8:
+/// the chain of searches that stop past each of up to five stale pair events and start again
+/// from the flight's start gives the bits of the search told no pair event, so the sine's
+/// deferred search changes no collision.
+#[test]
+fn a_sine_search_deferred_past_stale_pair_events_gives_the_same_bits() {
+    let strategy = ((-3.0..-1.3f64, 5.0..60.0f64), (0.0..3.0f64, 0.0..2.0f64, -2.0..2.0f64), proptest::collection::vec(0.0..1.0f64, 0..6));
+    let config = Config { cases: 2000, failure_persistence: None, ..Config::default() };
+    let mut runner = TestRunner::new_with_rng(config.clone(), TestRng::deterministic_rng(config.rng_algorithm));
+    let restarts = RefCell::new(0usize);
+    runner
+        .run(&strategy, |((la, f), (phase, up, vz), gaps)| {
+            let (a, radius) = (10f64.powf(la), 0.001);
+            let piston = SinePiston::new(a, f);
+            let t = phase / f;
+            let flight = Flight { t, z: piston.height(t) + radius + up * a, vz };
+            let case = SineCase { piston, g: 9.8, radius, flight, t_from: t };
+            // Pair events spread over about two periods after the flight's start.
+            let untils: Vec<f64> = gaps
+                .iter()
+                .scan(t, |u, dt| {
+                    *u += dt * 0.4 / f;
+                    Some(*u)
+                })
+                .collect();
+            let horizon = t + 5.0 / f;
+            let (unbounded, _) = chain(&case, &[], horizon);
+            let (deferred, n) = chain(&case, &untils, horizon);
+            *restarts.borrow_mut() += n;
+            prop_assert_eq!(deferred.map(f64::to_bits), unbounded.map(f64::to_bits), "{:?}, pair events {:?}", case, untils);
+            Ok(())
+        })
+        .unwrap();
+    // The deferral is exercised, not only allowed.
+    let restarts = restarts.into_inner();
+    println!("{restarts} searches stopped at a pair event and started again");
+    assert!(restarts > 500, "too few searches stopped at a pair event");
+}
+
 // ----- edge cases -----------------------------------------------------------------------------
 
 /// A piston of drive acceleration Γ g at f = 20 Hz (A = 2Γg/(2πf)²), g = 9.8.
@@ -400,6 +471,7 @@ fn carry(p: &SinePiston, g: f64, t_start: f64, t_end: f64, flight: f64) -> (Vec<
         let next = match r {
             SineContact::Hit(x) | SineContact::SearchFrom(x) => x,
             SineContact::Never => panic!("a disk on the piston under gravity never touches it again"),
+            SineContact::PastUntil(_) => panic!("no pair event here (until = +∞)"),
         };
         assert!(next > t, "stall: {next} after {t}");
         times.push(next);
@@ -544,6 +616,7 @@ fn zero_gravity() {
                 SineContact::Hit(x) => break x,
                 SineContact::SearchFrom(x) => from = x,
                 SineContact::Never => panic!("never"),
+                SineContact::PastUntil(_) => panic!("no pair event here (until = +∞)"),
             }
         };
         // The piston rises from −A at t = 0 to 0 at T/2: first at −d on that half.
@@ -623,6 +696,7 @@ fn two_parabola_matches_brute_force_at_1e12() {
                 ) {
                     PistonContact::At(x) => break Found::Hit(x),
                     PistonContact::Never => break Found::NoneBefore(f64::INFINITY),
+                    PistonContact::PastPairEvent(_) => panic!("the parabolas' search resumes at a half-period"),
                     PistonContact::SearchAgainAt(x) => {
                         prop_assert!(x > not_before);
                         if x >= t + window {

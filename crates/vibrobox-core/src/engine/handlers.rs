@@ -3,7 +3,7 @@
 
 use super::prediction::Candidate;
 use super::state::pair_mut;
-use super::{Bottom, Engine, EventKind, NO_PARTNER};
+use super::{Bottom, Engine, EventKind, WallEvent, NO_PARTNER};
 use super::{Motion, WallId};
 use crate::calendar::Calendar;
 use crate::collision::{collide_disks, collide_wall, Roughness};
@@ -131,7 +131,9 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
 
     pub(super) fn on_piston_search(&mut self, i: usize) {
         self.counters.piston_searches += 1;
-        let t = self.now;
+        // A search that stopped at its budget goes on from now; one deferred past the pair
+        // event (which was stale: the flight is the same) starts again from the flight's start.
+        let t = if self.slots[i].wall() == WallEvent::PistonDeferred { self.disks[i].t } else { self.now };
         self.predict_wall(i, t);
         self.schedule(i);
     }

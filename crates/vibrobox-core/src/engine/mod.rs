@@ -96,13 +96,13 @@ fn cell_stretch_z(cfg: &EngineConfig, span: f64) -> f64 {
 
 pub(crate) const NO_PARTNER: u32 = u32::MAX;
 
-/// Stamps are 26 bits (a slot keeps its partner's in one word with its two tags: 4 bytes per
+/// Stamps are 25 bits (a slot keeps its partner's in one word with its two tags: 4 bytes per
 /// particle and 8 per slot less than 64-bit stamps, counting the padding): before any stamp would
 /// pass `STAMP_LIMIT`, every stamp is renumbered from zero (`Engine::renumber_stamps`), and a slot
 /// whose prediction was already out of date gets `STALE_STAMP`, which no stamp reaches. Whether
 /// each prediction is current is unchanged by the renumbering, so the event sequence is the
 /// one 64-bit stamps give (`tests/determinism.rs`).
-pub(crate) const STAMP_BITS: u32 = 26;
+pub(crate) const STAMP_BITS: u32 = 25;
 /// The highest stamp a particle reaches.
 pub(crate) const STAMP_LIMIT: u32 = STALE_STAMP - 1;
 /// The partner stamp of a prediction that was out of date when the stamps were renumbered.
@@ -761,7 +761,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
                 WallEvent::Lid => EventKind::WallCollision { i, wall: WallId::Lid },
                 WallEvent::Piston => EventKind::WallCollision { i, wall: WallId::Piston },
                 WallEvent::Side(wall) => EventKind::WallCollision { i, wall },
-                WallEvent::PistonSearch | WallEvent::None => EventKind::PistonSearch { i },
+                WallEvent::PistonSearch | WallEvent::PistonDeferred | WallEvent::None => EventKind::PistonSearch { i },
             }
         } else {
             EventKind::CellCrossing { i }

@@ -120,6 +120,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
             }) {
                 PistonContact::At(t) => Some((t, WallEvent::Piston)),
                 PistonContact::SearchAgainAt(t) => Some((t, WallEvent::PistonSearch)),
+                PistonContact::PastPairEvent(t) => Some((t, WallEvent::PistonDeferred)),
                 PistonContact::Never => None,
             },
             Bottom::Open => None,

@@ -42,25 +42,31 @@ impl<V: Vector> Disk<V> {
     }
 }
 
-/// Which wall event a disk will meet next (stored in checkpoints, in three bits of its slot).
+/// Which wall event a disk will meet next (stored in checkpoints, in four bits of its slot).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[doc(hidden)]
 pub enum WallEvent {
     None,
     Lid,
     Piston,
+    /// The piston search stopped at its budget: it goes on from the event's time.
     PistonSearch,
+    /// The sine's search passed the disk's pair event without a contact: it starts again from
+    /// the flight's start, to the bits it would have found, once that event has left the flight
+    /// as it is (a stale pair event; a collision predicts everything anew).
+    PistonDeferred,
     Side(WallId),
 }
 
 impl WallEvent {
-    /// Its three-bit code in a slot.
+    /// Its four-bit code in a slot.
     fn code(self) -> u32 {
         match self {
             WallEvent::None => 0,
             WallEvent::Lid => 1,
             WallEvent::Piston => 2,
             WallEvent::PistonSearch => 3,
+            WallEvent::PistonDeferred => 8,
             WallEvent::Side(WallId::Left) => 4,
             WallEvent::Side(WallId::Right) => 5,
             WallEvent::Side(WallId::Front) => 6,
@@ -72,7 +78,7 @@ impl WallEvent {
     }
 
     fn from_code(code: u32) -> WallEvent {
-        match code & 7 {
+        match code & 15 {
             1 => WallEvent::Lid,
             2 => WallEvent::Piston,
             3 => WallEvent::PistonSearch,
@@ -80,6 +86,7 @@ impl WallEvent {
             5 => WallEvent::Side(WallId::Right),
             6 => WallEvent::Side(WallId::Front),
             7 => WallEvent::Side(WallId::Back),
+            8 => WallEvent::PistonDeferred,
             _ => WallEvent::None,
         }
     }
@@ -87,7 +94,7 @@ impl WallEvent {
 
 /// A disk's predicted events: its best pair candidate, its next wall event and its next cell
 /// crossing. Its calendar leaf holds the earliest of the three. 32 bytes: the partner's stamp
-/// (26 bits), the wall event (3) and the crossing direction (3) share one word.
+/// (25 bits), the wall event (4) and the crossing direction (3) share one word.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[doc(hidden)]
 pub struct Slot {
@@ -98,11 +105,11 @@ pub struct Slot {
     tags: u32,
 }
 
-/// Bits 0–25 of a slot's tags: the partner's stamp; 26–28: the wall event; 29–31: the crossing
+/// Bits 0–24 of a slot's tags: the partner's stamp; 25–28: the wall event; 29–31: the crossing
 /// direction + 3.
 const STAMP_MASK: u32 = STALE_STAMP;
 const WALL_SHIFT: u32 = STAMP_BITS;
-const DIR_SHIFT: u32 = STAMP_BITS + 3;
+const DIR_SHIFT: u32 = STAMP_BITS + 4;
 
 impl Slot {
     pub(crate) const EMPTY: Slot = Slot {
@@ -133,7 +140,13 @@ impl Slot {
 
     #[inline]
     pub fn set_wall(&mut self, wall: WallEvent) {
-        self.tags = (self.tags & !(7 << WALL_SHIFT)) | (wall.code() << WALL_SHIFT);
+        self.tags = (self.tags & !(15 << WALL_SHIFT)) | (wall.code() << WALL_SHIFT);
+    }
+
+    /// Whether the wall event's code is one of the nine (a slot read from a file may hold any).
+    #[inline]
+    pub(crate) fn wall_code_is_known(&self) -> bool {
+        (self.tags >> WALL_SHIFT) & 15 <= 8
     }
 
     /// The crossing direction predicted: ±1 along x, ±2 along z, ±3 along y, 0 for none.
@@ -272,7 +285,7 @@ impl<C: Calendar, V: Vector> Engine<C, V> {
     }
 
     /// Lowers the stamp limit (tests: renumbering happens every few collisions instead of
-    /// every 6.7 × 10⁷ of one particle).
+    /// every 3.4 × 10⁷ of one particle).
     #[doc(hidden)]
     pub fn set_stamp_limit(&mut self, limit: u32) {
         self.stamp_limit = limit.clamp(1, STAMP_LIMIT);
@@ -386,7 +399,7 @@ mod tests {
     #[test]
     fn a_slots_packed_fields_round_trip() {
         use WallId::{Back, Front, Left, Right};
-        let walls = [WallEvent::None, WallEvent::Lid, WallEvent::Piston, WallEvent::PistonSearch]
+        let walls = [WallEvent::None, WallEvent::Lid, WallEvent::Piston, WallEvent::PistonSearch, WallEvent::PistonDeferred]
             .into_iter()
             .chain([Left, Right, Front, Back].map(WallEvent::Side));
         assert_eq!(std::mem::size_of::<Slot>(), 32);
