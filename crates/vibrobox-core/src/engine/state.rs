@@ -78,7 +78,7 @@ impl WallEvent {
     }
 
     fn from_code(code: u32) -> WallEvent {
-        match code & 15 {
+        match code & WALL_MASK {
             1 => WallEvent::Lid,
             2 => WallEvent::Piston,
             3 => WallEvent::PistonSearch,
@@ -109,7 +109,8 @@ pub struct Slot {
 /// direction + 3.
 const STAMP_MASK: u32 = STALE_STAMP;
 const WALL_SHIFT: u32 = STAMP_BITS;
-const DIR_SHIFT: u32 = STAMP_BITS + 4;
+const WALL_MASK: u32 = 15;
+const DIR_SHIFT: u32 = STAMP_BITS + WALL_MASK.count_ones();
 
 impl Slot {
     pub(crate) const EMPTY: Slot = Slot {
@@ -140,13 +141,15 @@ impl Slot {
 
     #[inline]
     pub fn set_wall(&mut self, wall: WallEvent) {
-        self.tags = (self.tags & !(15 << WALL_SHIFT)) | (wall.code() << WALL_SHIFT);
+        self.tags = (self.tags & !(WALL_MASK << WALL_SHIFT)) | (wall.code() << WALL_SHIFT);
     }
 
-    /// Whether the wall event's code is one of the nine (a slot read from a file may hold any).
+    /// Whether the wall event's code is one of the nine (a slot read from a file may hold any):
+    /// it decodes to an event that encodes back to it.
     #[inline]
     pub(crate) fn wall_code_is_known(&self) -> bool {
-        (self.tags >> WALL_SHIFT) & 15 <= 8
+        let code = (self.tags >> WALL_SHIFT) & WALL_MASK;
+        WallEvent::from_code(code).code() == code
     }
 
     /// The crossing direction predicted: ±1 along x, ±2 along z, ±3 along y, 0 for none.
@@ -417,5 +420,8 @@ mod tests {
                 }
             }
         }
+        // Of the sixteen codes a file may hold, the nine events' are known and no other.
+        let known: Vec<u32> = (0..16).filter(|&c| Slot { tags: c << WALL_SHIFT, ..Slot::EMPTY }.wall_code_is_known()).collect();
+        assert_eq!(known, (0..=8).collect::<Vec<u32>>());
     }
 }
